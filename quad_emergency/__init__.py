@@ -1,0 +1,7 @@
+"""quad_emergency: emergency landing of a quadcopter after a rotor failure.
+
+``quad_emergency.core`` holds every algorithm and imports numpy/scipy/control/ompl only;
+``quad_emergency.nodes`` adapts it to ROS 2.
+"""
+
+__version__ = '0.1.0'

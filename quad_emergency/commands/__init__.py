@@ -1,0 +1,1 @@
+"""Subcommands of the ``quad-emergency`` CLI; each module has ``register(subparsers)``."""

@@ -1,0 +1,138 @@
+"""Obstacle maps: axis-aligned cuboids inside a bounding box (world ENU, metres).
+
+The YAML format (``maps/*.yaml``) is an interface other tools write::
+
+    name: paper_city
+    frame_id: map
+    bounds: {min: [0, 0, 0], max: [1000, 1000, 600]}
+    obstacles:
+      - {name: tower_1, min: [x0, y0, z0], max: [x1, y1, z1]}
+
+:func:`load_map` validates it and raises :class:`MapFileError` naming the obstacle and field.
+"""
+
+from dataclasses import dataclass
+import os
+
+import numpy as np
+
+from .fileio import ConfigError, Fields, load_yaml_mapping
+
+
+class MapFileError(ConfigError):
+    """A map file is invalid; the message names the obstacle and the field."""
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned cuboid ``[min, max]`` [m; world ENU]."""
+
+    name: str
+    min: tuple
+    max: tuple
+
+    @property
+    def min_w(self):
+        """Return the lower corner as an array [m; world ENU]."""
+        return np.asarray(self.min, dtype=float)
+
+    @property
+    def max_w(self):
+        """Return the upper corner as an array [m; world ENU]."""
+        return np.asarray(self.max, dtype=float)
+
+    def inflated(self, margin):
+        """Return the box grown by ``margin`` [m] on every side."""
+        return Box(self.name, tuple(np.subtract(self.min, margin)),
+                   tuple(np.add(self.max, margin)))
+
+    def contains(self, point_w):
+        """Return True if ``point_w`` lies in the closed box."""
+        p = np.asarray(point_w, dtype=float)
+        return bool(np.all(p >= self.min_w) and np.all(p <= self.max_w))
+
+
+@dataclass(frozen=True)
+class ObstacleMap:
+    """A named map: world bounds and cuboid obstacles [m; world ENU, frame ``frame_id``]."""
+
+    name: str
+    frame_id: str
+    bounds: Box
+    obstacles: tuple
+
+    @property
+    def box_min(self):
+        """Return the obstacles' lower corners, shape (N, 3) [m]."""
+        return np.array([b.min for b in self.obstacles], dtype=float).reshape(-1, 3)
+
+    @property
+    def box_max(self):
+        """Return the obstacles' upper corners, shape (N, 3) [m]."""
+        return np.array([b.max for b in self.obstacles], dtype=float).reshape(-1, 3)
+
+    def in_bounds(self, point_w):
+        """Return True if ``point_w`` lies inside the closed map bounds."""
+        return self.bounds.contains(point_w)
+
+    def obstacle_at(self, point_w, margin=0.0):
+        """Return the first obstacle (grown by ``margin``) containing the point, or None."""
+        p = np.asarray(point_w, dtype=float)
+        inside = np.all((p >= self.box_min - margin) & (p <= self.box_max + margin), axis=1)
+        hits = np.flatnonzero(inside)
+        return self.obstacles[hits[0]] if hits.size else None
+
+
+def _box(data, where, named):
+    """Parse ``{min, max}`` (plus ``name`` if ``named``) into a :class:`Box`."""
+    f = Fields(data, where, MapFileError)
+    f.check_keys(('name', 'min', 'max') if named else ('min', 'max'))
+    name = f.text('name') if named else 'bounds'
+    lo = f.vector('min', 3)
+    hi = f.vector('max', 3)
+    for axis, (a, b) in enumerate(zip(lo, hi)):
+        if a >= b:
+            f.fail('min/max', f'min[{axis}] = {a} must be < max[{axis}] = {b}')
+    return Box(name, lo, hi)
+
+
+def map_from_mapping(data, where='map'):
+    """Build an :class:`ObstacleMap` from a mapping in the map-file format.
+
+    Raises
+    ------
+    MapFileError
+        On missing keys, min >= max, an obstacle outside the bounds, NaN, duplicate names.
+    """
+    f = Fields(data, where, MapFileError)
+    f.check_keys(('name', 'bounds', 'obstacles'), ('frame_id',))
+    name = f.text('name')
+    frame_id = f.text('frame_id', 'map')
+    bounds = _box(data['bounds'], f'{where}: bounds', named=False)
+    items = data['obstacles']
+    if items is None:
+        items = []
+    if not isinstance(items, list):
+        f.fail('obstacles', f'expected a list of obstacles, got {type(items).__name__}')
+    obstacles, seen = [], set()
+    for index, item in enumerate(items):
+        label = item.get('name') if isinstance(item, dict) else None
+        here = f'{where}: obstacle {index}' + (f" '{label}'" if label else '')
+        box = _box(item, here, named=True)
+        if box.name in seen:
+            raise MapFileError(f"{here}: duplicate obstacle name '{box.name}'")
+        seen.add(box.name)
+        for axis in range(3):
+            if box.min[axis] < bounds.min[axis] or box.max[axis] > bounds.max[axis]:
+                raise MapFileError(
+                    f'{here}: lies outside the map bounds on axis {"xyz"[axis]}: '
+                    f'[{box.min[axis]}, {box.max[axis]}] not within '
+                    f'[{bounds.min[axis]}, {bounds.max[axis]}]')
+        obstacles.append(box)
+    return ObstacleMap(name, frame_id, bounds, tuple(obstacles))
+
+
+def load_map(path):
+    """Load and validate a map file (see the module docstring for the format)."""
+    path = os.fspath(path)
+    return map_from_mapping(load_yaml_mapping(path, MapFileError), where=path)
