@@ -10,7 +10,7 @@ import sys
 
 from .core.fileio import ConfigError
 
-COMMAND_MODULES = ('hover', 'design', 'bench')
+COMMAND_MODULES = ('hover', 'design', 'bench', 'landing')
 
 
 def build_parser():

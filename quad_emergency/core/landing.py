@@ -33,6 +33,7 @@ label and so no GVD; it yields no candidates.
 """
 
 from dataclasses import dataclass
+import functools
 import math
 import os
 
@@ -124,12 +125,12 @@ class LandingSiteMap:
         Height of the ground, the map's lowest z [m; world ENU].
     blocked : ndarray of bool
         Nodes under a footprint or on the map edge (not landable).
-    clearance : ndarray of float
-        ``r`` at every node [m] (0 on blocked nodes).
     gvd : ndarray of bool
         Landable nodes on the GVD.
     labels : ndarray of int
         Label of each node's nearest obstacle (obstacles ``1..K``, edges S, N, W, E ``K+1..``).
+    nearest : ndarray of int, shape (2, ny + 1, nx + 1)
+        Row and column of each node's nearest blocked node (the EDT's feature transform).
     """
 
     obstacle_map: object
@@ -138,9 +139,9 @@ class LandingSiteMap:
     y: np.ndarray
     ground_z: float
     blocked: np.ndarray
-    clearance: np.ndarray
     gvd: np.ndarray
     labels: np.ndarray
+    nearest: np.ndarray
     _cand_x: np.ndarray
     _cand_y: np.ndarray
     _cand_r: np.ndarray
@@ -202,10 +203,11 @@ class LandingSiteMap:
         blocked[[0, ny], :] = True
         blocked[:, [0, nx]] = True
 
-        clearance, nearest = ndimage.distance_transform_edt(
-            ~blocked, sampling=(hy, hx), return_indices=True)
-        region = labels[nearest[0], nearest[1]]
-        del nearest
+        # Feature transform only: distances are needed at the GVD nodes alone, and computing
+        # them there (and on demand for the grid, see `clearance`) saves a third of the time.
+        nearest = ndimage.distance_transform_edt(~blocked, return_distances=False,
+                                                 return_indices=True)
+        region = np.take(labels.ravel(), nearest[0] * (nx + 1) + nearest[1])
         gvd = np.zeros_like(blocked)
         step = region[:, 1:] != region[:, :-1]
         gvd[:, 1:] |= step
@@ -216,12 +218,23 @@ class LandingSiteMap:
         gvd &= ~blocked
 
         rows, cols = np.nonzero(gvd)
-        arrays = dict(x=x, y=y, blocked=blocked, clearance=clearance, gvd=gvd, labels=region,
-                      _cand_x=x[cols], _cand_y=y[rows], _cand_r=clearance[rows, cols])
+        cand_r = np.hypot((nearest[0][rows, cols] - rows) * hy,
+                          (nearest[1][rows, cols] - cols) * hx)
+        arrays = dict(x=x, y=y, blocked=blocked, gvd=gvd, labels=region, nearest=nearest,
+                      _cand_x=x[cols], _cand_y=y[rows], _cand_r=cand_r)
         for value in arrays.values():
             value.flags.writeable = False
         return cls(obstacle_map=obstacle_map, spacing=(hx, hy), ground_z=float(lo[2]),
                    **arrays)
+
+    @functools.cached_property
+    def clearance(self):
+        """Return ``r`` at every node [m] (0 on blocked nodes), computed on first use."""
+        rows, cols = np.indices(self.blocked.shape, sparse=True)
+        hx, hy = self.spacing
+        r = np.hypot((self.nearest[0] - rows) * hy, (self.nearest[1] - cols) * hx)
+        r.flags.writeable = False
+        return r
 
     @property
     def landable_count(self):
@@ -310,8 +323,8 @@ class LandingSiteMap:
         cost = a / r + b * d
         best = cost.min()
         tied = np.flatnonzero(cost <= best + TIE_RTOL * max(1.0, abs(best)))
-        k = index[tied[np.argmin(d[tied])]] if tied.size > 1 else index[tied[0]]
-        pick = int(np.flatnonzero(index == k)[0])
+        pick = tied[np.argmin(d[tied])]   # first minimum: candidates are in (y, x) order
+        k = index[pick]
         return LandingSpot(
             spot_w=(float(self._cand_x[k]), float(self._cand_y[k]), self.ground_z),
             clearance=float(r[pick]), distance=float(d[pick]), cost=float(cost[pick]),
@@ -409,9 +422,8 @@ def landing_config_from_mapping(data, where='landing'):
     """
     f = Fields(data, where, LandingConfigError)
     f.check_keys(_CONFIG_KEYS)
-    values = {k: f.real(k, positive=k in ('a', 'resolution', 'remaining_energy',
-                                            'cruise_speed', 'descent_speed'),
-                        nonnegative=True) for k in _CONFIG_KEYS}
+    positive = ('a', 'resolution', 'remaining_energy', 'cruise_speed', 'descent_speed')
+    values = {k: f.real(k, positive=k in positive, nonnegative=True) for k in _CONFIG_KEYS}
     if values['energy_reserve'] >= 1.0:
         f.fail('energy_reserve', f'must be < 1, got {values["energy_reserve"]!r}')
     return LandingConfig(**values)

@@ -13,8 +13,11 @@ vehicle alone (the ``rho = 0`` case).
 The solver eliminates ``n`` and ``sigma`` (``n = omega_b / |omega_b|``, the sign chosen so the
 thrust points along ``n``) and runs MINPACK's hybrid Newton method on the remaining 4 equations
 in ``(p, q, r, omega_a)``; it reports the residual of all 11. A solution is only reported as
-feasible if every running rotor stays inside the rotor model's validity (see
-:data:`DEFAULT_MAX_ADVANCE_RATIO`) and below ``max_rotor_speed``.
+feasible if every running rotor stays inside the rotor model's validity (advance ratio below
+:func:`max_advance_ratio`) and below ``max_rotor_speed``.
+
+:func:`best_relaxed_hover` chooses rho online: the minimum of eq. (motor_power) over rho = 0
+(opposite rotor off) and the rho > 0 for which the opposite rotor is valid.
 """
 
 from dataclasses import dataclass, field
@@ -25,13 +28,42 @@ from scipy import optimize
 
 from .dynamics import QuadrotorModel
 
-#: A running rotor's advance ratio mu = |u_xy| / (|omega + r| R_b) must stay below this.
-#: Eq. (prop_f) integrates V^2 over the blade without reverse flow; on the retreating blade the
-#: section speed |omega + r| rho_b - |u_xy| turns negative inboard of rho_b = mu R_b, where the
-#: printed formula counts reversed flow as lift. Conventional blade-element theory is trusted up
-#: to mu of about 0.5 (reverse flow over the inner half of the retreating blade); beyond it the
-#: "free" thrust of a slowly turning rotor in the freestream is an artefact (conventions.md).
-DEFAULT_MAX_ADVANCE_RATIO = 0.5
+#: Tolerated thrust error of eq. (prop_f) from reverse flow, see :func:`max_advance_ratio`.
+DEFAULT_REVERSE_FLOW_TOLERANCE = 0.02
+
+
+def reverse_flow_error(mu):
+    """Return the relative thrust error of eq. (prop_f) at advance ratio ``mu`` [-].
+
+    Eq. (prop_f) integrates the squared section speed ``(Omega rho_b + V sin psi)^2`` over the
+    whole disc. On the retreating side the section speed is negative inboard of
+    ``rho_b = mu R_b |sin psi|`` (reverse flow), where a real blade makes lift of the opposite
+    sign but the formula counts it as positive. Averaged over the azimuth, the wrongly signed
+    part is ``2 mu^3 / (9 pi)`` (in units of ``Omega^2 R^3``), counted once instead of minus
+    once, against the total ``1/3 + mu^2 / 2``; so the error is
+    ``(4 mu^3 / (9 pi)) / (1/3 + mu^2 / 2)``: 1.0 % at mu = 0.30, 3.9 % at 0.5, 17 % at 1.
+    """
+    mu = abs(float(mu))
+    return (4.0 * mu ** 3 / (9.0 * math.pi)) / (1.0 / 3.0 + mu * mu / 2.0)
+
+
+def max_advance_ratio(tolerance=DEFAULT_REVERSE_FLOW_TOLERANCE):
+    """Return the advance ratio at which :func:`reverse_flow_error` reaches ``tolerance``.
+
+    This is the validity bound for running rotors in the trim: a rotor turning slowly in the
+    freestream of the spinning body (the omega -> 0 artefact of conventions.md, where a rotor
+    turning *backwards* relative to the air still "makes" thrust by eq. (prop_f)) has a large
+    advance ratio and is rejected. The paper's own optimum (rho = 0, alpha = 0.4) runs R1/R3 at
+    mu = 0.34, a 1.5 % error; the default tolerance of 2 % gives mu <= 0.385 and admits it.
+    docs/model.md shows how the online choice of rho moves with the tolerance.
+    """
+    if not 0.0 < tolerance < 1.0:
+        raise TrimInputError(f'reverse-flow tolerance must lie in (0, 1), got {tolerance!r}')
+    return optimize.brentq(lambda mu: reverse_flow_error(mu) - tolerance, 1e-6, 1e3,
+                           xtol=1e-12)
+
+
+DEFAULT_MAX_ADVANCE_RATIO = max_advance_ratio()
 
 
 class TrimInputError(ValueError):
@@ -169,8 +201,9 @@ def solve_relaxed_hover(vehicle, failed_rotors=(4,), rho=0.0, tilt=None, guess=N
         along = float(np.dot(force, n))
         return [moment[0], moment[1], moment[2], abs(along) - vehicle.weight]
 
-    starts = [guess] if guess is not None else []
-    starts += _initial_guesses(vehicle, model, adjacent, opposite, rho)
+    starts = _initial_guesses(vehicle, model, adjacent, opposite, rho)
+    if guess is not None:       # continuation: the neighbour's solution and two fallbacks
+        starts = [guess] + starts[:2]
     best = None
     for z0 in starts:
         sol = optimize.root(residual, np.asarray(z0, dtype=float), method='hybr',
@@ -197,8 +230,6 @@ def _initial_guesses(vehicle, model, adjacent, opposite, rho):
     f_a = vehicle.weight / (share * math.cos(tilt))
     # Yaw moment of the adjacent pair per unit thrust: tilt lever arm plus reaction moment.
     s_a = vehicle.spin[a]
-    yaw_per_f = -2.0 * vehicle.arm_length * math.sin(vehicle.rotor_tilt[a]) \
-        * (1.0 if a in (0, 2) else -1.0) * 0.0
     axis = vehicle.thrust_axis_b
     yaw_per_f = sum(float(np.cross(vehicle.rotor_pos_b[i], axis[i])[2]) for i in adjacent)
     yaw_per_f += -2.0 * s_a * vehicle.reaction_torque_coefficient
@@ -262,3 +293,166 @@ def _describe(vehicle, model, failed, rho, z, rotor, adjacent, opposite, max_mu)
         tau_p=tuple(map(tuple, tau_m)), tau_p_body=tuple(map(tuple, tau_b)),
         rotor_powers=tuple(powers), power=float(sum(powers)), sigma=sigma,
         residual_max=float(np.max(np.abs(residuals))), advance_ratio=tuple(mu))
+
+
+def best_relaxed_hover(vehicle, failed_rotors=(4,), tilt=None, rho_max=2.0, grid=41,
+                       max_advance_ratio=DEFAULT_MAX_ADVANCE_RATIO):
+    """Return the minimum-power relaxed hover over rho for the given hardware tilt.
+
+    Candidates are rho = 0 (the opposite rotor switched off) and every rho in (0, rho_max] at
+    which the solution is feasible (all running rotors within the advance-ratio bound and the
+    speed limit). A grid scan with continuation brackets the minimum, bounded Brent refines it.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    failed_rotors : sequence of int
+        1-based failed rotor(s). With two opposing rotors failed only rho = 0 exists.
+    tilt : float or sequence of 4, optional
+        Overrides the vehicle's rotor tilts [rad].
+    rho_max : float
+        Upper end of the search.
+    grid : int
+        Number of grid points in (0, rho_max].
+
+    Returns
+    -------
+    HoverSolution
+        The feasible solution of least power, or the rho = 0 result if nothing is feasible.
+    """
+    if tilt is not None:
+        vehicle = vehicle.with_tilt(tilt)
+    zero = solve_relaxed_hover(vehicle, failed_rotors, 0.0, max_advance_ratio=max_advance_ratio)
+    _, opposite = rotor_roles(failed_rotors)
+    if opposite is None:
+        return zero
+    solutions = []
+    guess = None
+    for rho in np.linspace(rho_max / grid, rho_max, grid):
+        sol = solve_relaxed_hover(vehicle, failed_rotors, rho, guess=guess,
+                                  max_advance_ratio=max_advance_ratio)
+        if _continuable(vehicle, sol):
+            guess = _guess_of(sol)
+        elif guess is not None:
+            break               # past the end of the solution branch
+        solutions.append(sol)
+    feasible = [s for s in solutions if s.feasible]
+    if not feasible:
+        return zero
+    best = min(feasible, key=lambda s: s.power)
+    step = rho_max / grid
+    cache = {}
+
+    def power(rho):
+        sol = solve_relaxed_hover(vehicle, failed_rotors, rho, guess=_guess_of(best),
+                                  max_advance_ratio=max_advance_ratio)
+        cache[rho] = sol
+        return sol.power if sol.feasible else best.power + 1e3
+
+    res = optimize.minimize_scalar(power, bounds=(max(best.rho - step, 1e-9), best.rho + step),
+                                   method='bounded', options={'xatol': 1e-6})
+    refined = cache.get(res.x) or solve_relaxed_hover(vehicle, failed_rotors, res.x)
+    if refined.feasible and refined.power < best.power:
+        best = refined
+    if zero.feasible and zero.power <= best.power:
+        return zero
+    return best
+
+
+def _continuable(vehicle, sol):
+    """Return True if ``sol`` converged within the speed limit (a safe continuation start)."""
+    return bool(np.isfinite(sol.residual_max) and sol.residual_max <= 1e-9
+                and max(abs(w) for w in sol.rotor_speeds) <= vehicle.max_rotor_speed)
+
+
+def _guess_of(sol):
+    """Return the Newton start (p, q, r, |omega_a|) of a solved hover."""
+    w_a = max(abs(w) for w in sol.rotor_speeds)
+    return (*sol.omega_body, w_a)
+
+
+#: The paper's printed relaxed-hover cases (sec. III-C), rotor 4 failed.
+PAPER_CASES = (
+    dict(label='rho = 0, alpha = 0.4', tilt=0.4, rho=0.0, power=44.9,
+         printed='P = 44.9 W, r = -95.47 rad/s, omega_1,3 = -499.2 rad/s, f_1,3 = 2.66 N'),
+    dict(label='alpha = 0, best rho', tilt=0.0, rho=None, power=46.25,
+         printed='P = 46.25 W'),
+    dict(label='alpha = 0, rho = 0', tilt=0.0, rho=0.0, power=54.0, printed='P = 54 W'),
+)
+
+
+def power_sweep(vehicle, failed_rotors, tilts, rhos, max_advance_ratio=DEFAULT_MAX_ADVANCE_RATIO):
+    """Return total hover power [W] over a (tilt, rho) grid, NaN where no valid hover exists.
+
+    Parameters
+    ----------
+    tilts : sequence of float
+        Tilt magnitudes alpha [rad] (pattern [a, -a, a, -a]).
+    rhos : sequence of float
+        Values of rho (eq. (add_constraints)); continuation runs along rho for each tilt.
+
+    Returns
+    -------
+    power : ndarray (len(tilts), len(rhos))
+        Power of the feasible solutions, NaN elsewhere.
+    raw : ndarray (len(tilts), len(rhos))
+        Power of every converged solution, also those outside the rotor-model bound
+        (to show the omega -> 0 artefact), NaN where Newton found none.
+    """
+    power = np.full((len(tilts), len(rhos)), np.nan)
+    raw = np.full_like(power, np.nan)
+    for i, tilt in enumerate(tilts):
+        tilted = vehicle.with_tilt(float(tilt))
+        guess = None
+        for j, rho in enumerate(rhos):
+            sol = solve_relaxed_hover(tilted, failed_rotors, float(rho), guess=guess,
+                                      max_advance_ratio=max_advance_ratio)
+            if np.isfinite(sol.residual_max) and sol.residual_max <= 1e-9:
+                raw[i, j] = sol.power
+            guess = _guess_of(sol) if rho > 0 and _continuable(tilted, sol) else None
+            if np.isfinite(raw[i, j]) and sol.feasible:
+                power[i, j] = sol.power
+    return power, raw
+
+
+#: Scalar vehicle parameters the sensitivity analysis perturbs.
+SENSITIVITY_PARAMETERS = ('mass', 'arm_length', 'yaw_drag', 'reaction_torque_coefficient',
+                          'blade_chord', 'lift_coefficient', 'blade_radius', 'air_density')
+
+
+def sensitivity(vehicle, failed_rotors=(4,), rho=0.0, parameters=SENSITIVITY_PARAMETERS,
+                rel_step=0.01):
+    """Return the elasticities d ln(y) / d ln(parameter) of the hover's power and yaw rate.
+
+    The paper names sensitivity analysis as future work. Each parameter is scaled by
+    ``1 +/- rel_step`` (central differences); ``yaw_drag`` moves ``rotational_drag[2]`` with it.
+
+    Returns
+    -------
+    dict
+        ``{parameter: {'power': e_P, 'yaw_rate': e_r, 'rotor_speed': e_w}}``; an elasticity of
+        0.5 means +1 % in the parameter gives +0.5 % in the quantity.
+    """
+    from dataclasses import replace
+    base = solve_relaxed_hover(vehicle, failed_rotors, rho)
+    if not np.isfinite(base.power):
+        raise TrimInputError(f'no relaxed hover to differentiate: {base.reason}')
+    guess = _guess_of(base)
+    out = {}
+    for name in parameters:
+        values = []
+        for sign in (1.0, -1.0):
+            scaled = getattr(vehicle, name) * (1.0 + sign * rel_step)
+            changes = {name: scaled}
+            if name == 'yaw_drag':
+                kd = vehicle.rotational_drag
+                changes['rotational_drag'] = (kd[0], kd[1], scaled)
+            sol = solve_relaxed_hover(replace(vehicle, **changes), failed_rotors, rho,
+                                      guess=guess)
+            values.append((sol.power, sol.omega_body[2], max(abs(w) for w in sol.rotor_speeds)))
+        (p_hi, r_hi, w_hi), (p_lo, r_lo, w_lo) = values
+        span = math.log((1.0 + rel_step) / (1.0 - rel_step))
+        out[name] = {'power': math.log(p_hi / p_lo) / span,
+                     'yaw_rate': math.log(r_hi / r_lo) / span,
+                     'rotor_speed': math.log(w_hi / w_lo) / span}
+    return out

@@ -1,0 +1,89 @@
+"""``quad-emergency plan``: collision-free path to a landing spot (RRT* + shortening, Sec. IV.B)."""
+
+import sys
+
+from .common import print_json
+
+NAME = 'plan'
+
+
+def register(subparsers):
+    """Add the ``plan`` subcommand."""
+    from ..core.planning import PLANNERS, PlannerConfig, SHORTENINGS
+    defaults = PlannerConfig()
+    p = subparsers.add_parser(
+        NAME, help='plan a collision-free path (OMPL RRT*, then the paper\'s shortening)',
+        description='Plan a path from --start to --goal around the map\'s cuboids grown by '
+                    '--margin, with OMPL (RRT* by default: step 50 m, paper sec. V), then '
+                    'shorten it by the shortest chain of free straight edges among its '
+                    'vertices. Scenario (i): a fixed --samples budget (default 2000, may '
+                    'fail); scenario (ii): --until-found. An end point below the floor '
+                    'clearance is joined to it by a vertical leg.')
+    p.add_argument('--map', required=True, metavar='FILE', help='obstacle map (maps/*.yaml)')
+    p.add_argument('--start', required=True, nargs=3, type=float, metavar=('X', 'Y', 'Z'),
+                   help='start position [m; world ENU]')
+    p.add_argument('--goal', required=True, nargs=3, type=float, metavar=('X', 'Y', 'Z'),
+                   help='goal (landing spot) [m; world ENU]')
+    p.add_argument('--planner', choices=PLANNERS, default=PLANNERS[0],
+                   help=f'OMPL planner (default: {PLANNERS[0]})')
+    budget = p.add_mutually_exclusive_group()
+    budget.add_argument('--samples', type=int, metavar='N',
+                        help=f'scenario (i): iteration budget (default: {defaults.samples})')
+    budget.add_argument('--until-found', action='store_true',
+                        help=f'scenario (ii): stop at the first path (caps: '
+                             f'{defaults.max_samples} iterations, --time)')
+    p.add_argument('--time', type=float, metavar='S', dest='time_s',
+                   help=f'wall-time budget [s] (default cap: {defaults.max_time_s:g} s)')
+    p.add_argument('--seed', type=int, metavar='S', help='seed for OMPL\'s RNG (repeatable)')
+    p.add_argument('--margin', type=float, default=defaults.margin, metavar='M',
+                   help=f'obstacle safety margin [m] (default: {defaults.margin:g})')
+    p.add_argument('--floor', type=float, default=defaults.floor_clearance, metavar='M',
+                   help=f'floor clearance [m] (default: {defaults.floor_clearance:g})')
+    p.add_argument('--step', type=float, default=defaults.step, metavar='M',
+                   help=f'planner range / RRT* step [m] (default: {defaults.step:g})')
+    p.add_argument('--shortening', choices=SHORTENINGS, default=SHORTENINGS[0],
+                   help='paper: vertex search (default); ompl: PathSimplifier; none')
+    p.add_argument('--plot', metavar='FILE', help='write a PNG figure like the paper\'s Fig. 4')
+    p.add_argument('--json', action='store_true', help='print the result as JSON')
+    p.set_defaults(func=_run)
+
+
+def _run(args):
+    from ..core.maps import load_map
+    from ..core.planning import Planner, PlannerConfig, PlanningError
+    obstacle_map = load_map(args.map)
+    try:
+        config = PlannerConfig(margin=args.margin, floor_clearance=args.floor, step=args.step)
+        planner = Planner(obstacle_map, config)
+        result = planner.plan(args.start, args.goal, planner=args.planner,
+                              samples=args.samples, until_found=args.until_found,
+                              time_s=args.time_s, seed=args.seed,
+                              shortening=args.shortening, keep_tree=bool(args.plot))
+    except (PlanningError, ValueError) as exc:
+        print(f'quad-emergency {NAME}: error: {exc}', file=sys.stderr)
+        return 2
+    if args.plot:
+        from ..plotting import save
+        from ..plotting.planning import plot_plan
+        save(plot_plan(obstacle_map, result, margin=config.margin,
+                       start_w=args.start, goal_w=args.goal), args.plot)
+    if args.json:
+        print_json(result.to_dict())
+    else:
+        _print_text(obstacle_map, result, args)
+    return 0 if result.found else 1
+
+
+def _print_text(obstacle_map, result, args):
+    """Print a short human-readable summary."""
+    if not result.found:
+        print(f'map {obstacle_map.name}: no path: {result.reason}')
+        return
+    print(f'map {obstacle_map.name}: {result.planner} found a path of {result.length:.1f} m '
+          f'({len(result.path)} points; raw {result.raw_length:.1f} m, '
+          f'{len(result.raw_path)} points) in {result.iterations} iterations, '
+          f'{result.time_ms:.1f} ms')
+    for x, y, z in result.path:
+        print(f'  ({x:8.2f}, {y:8.2f}, {z:7.2f})')
+    if args.plot:
+        print(f'figure: {args.plot}')

@@ -1,0 +1,723 @@
+"""Collision-free path to the landing spot: OMPL RRT* in 3-D plus the paper's shortening.
+
+Implements the paper's Sec. IV.B ("Path Planning") with the settings of Sec. V: an RRT*
+tree grown from the vehicle position towards the landing spot with a step of 50 m, either with a
+fixed budget of samples (scenario (i), 2000 samples, which may fail) or until a path is found
+(scenario (ii)); then the path is shortened by a search over its own vertices for the shortest
+chain of collision-free straight edges.
+
+Geometry (world ENU, metres):
+
+* The free space is the map's bounding box minus every obstacle cuboid grown by ``margin``
+  (:meth:`~quad_emergency.core.maps.Box.inflated`); boxes are closed, so touching an inflated
+  face is a collision.
+* The ground is a floor: the planner's state space is the bounding box cut at
+  ``z >= bounds.min.z + floor_clearance``. A start or goal below the floor (the landing spot is
+  on the ground, z = 0) is joined to the floor by a vertical leg, which is checked exactly
+  against the inflated boxes; RRT* plans between the two floor-level ends. The final descent is
+  therefore vertical over the spot and no shortcut can skim the ground.
+* Edges are checked exactly (segment against axis-aligned box, slab method, vectorised over
+  boxes) by a Python ``ompl.base.MotionValidator``; states are never sampled along an edge.
+
+OMPL mapping of the paper's settings: the step is OMPL's ``range`` (50 m). OMPL's RRT* rewires
+within ``r(n) = min(range, rewire_factor * r*(log n / n)^(1/3))`` (radius mode), so a 150 m
+rewire radius with a 50 m step is not expressible: with range 50 m the rewire radius is 50 m for
+every tree size that matters here (``r(n) > 50 m`` until ~10^5 vertices on a 1 km city). See
+``docs/planning.md`` for the measured effect of the alternatives (range 150 m; k-nearest mode).
+
+Nothing here imports rclpy; a :class:`Planner` is built once per map and answers many queries.
+"""
+
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
+import math
+import time
+
+import numpy as np
+
+PLANNERS = ('rrtstar', 'rrtconnect', 'bitstar', 'informedrrtstar', 'rrt')
+"""Planner names accepted by :meth:`Planner.plan` (the first is the default)."""
+
+SHORTENINGS = ('paper', 'ompl', 'none')
+"""Path post-processing: the paper's vertex search, OMPL's ``PathSimplifier``, or nothing."""
+
+
+class PlanningError(ValueError):
+    """A query cannot be planned: start or goal out of bounds or inside an inflated obstacle."""
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Settings of a :class:`Planner` (lengths in m, times in s).
+
+    Attributes
+    ----------
+    margin : float
+        Safety margin added to every obstacle on every side [m].
+    floor_clearance : float
+        Minimum height above the map floor away from the vertical start/goal legs [m].
+    step : float
+        RRT* step, OMPL ``range`` [m] (paper Sec. V: 50 m). Also used by RRT and RRTConnect.
+    rewire_factor : float
+        OMPL ``rewireFactor`` (scales the theoretical rewire radius or neighbour count).
+    k_nearest : bool
+        Rewire among the k nearest vertices instead of a radius (slower in 3-D).
+    goal_bias : float
+        Probability of sampling the goal (RRT, RRT*).
+    samples : int
+        Default sample budget of scenario (i) (paper Sec. IV.B: 2000).
+    max_samples : int
+        Cap on iterations in scenario (ii) ("until found").
+    max_time_s : float
+        Cap on wall time of any query [s].
+    """
+
+    margin: float = 10.0
+    floor_clearance: float = 10.0
+    step: float = 50.0
+    rewire_factor: float = 1.1
+    k_nearest: bool = False
+    goal_bias: float = 0.05
+    samples: int = 2000
+    max_samples: int = 200000
+    max_time_s: float = 30.0
+
+    def __post_init__(self):
+        """Reject non-physical values."""
+        for name in ('margin', 'floor_clearance'):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0.0):
+                raise ValueError(f'PlannerConfig.{name} must be finite and >= 0 m, '
+                                 f'got {getattr(self, name)!r}')
+        for name in ('step', 'rewire_factor', 'max_time_s'):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0.0):
+                raise ValueError(f'PlannerConfig.{name} must be finite and > 0, '
+                                 f'got {getattr(self, name)!r}')
+        if not 0.0 <= self.goal_bias <= 1.0:
+            raise ValueError(f'PlannerConfig.goal_bias must be in [0, 1], got {self.goal_bias!r}')
+        for name in ('samples', 'max_samples'):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f'PlannerConfig.{name} must be >= 1, got {getattr(self, name)!r}')
+
+
+@dataclass
+class PlanResult:
+    """Outcome of one query (positions [m; world ENU]).
+
+    Attributes
+    ----------
+    found : bool
+        True if a collision-free path from start to goal was found within the budget.
+    path : ndarray, shape (N, 3)
+        The path after shortening, start first and goal last; shape (0, 3) if not found.
+    raw_path : ndarray, shape (K, 3)
+        The planner's path before shortening (with the vertical legs); (0, 3) if not found.
+    length, raw_length : float
+        Lengths of ``path`` and ``raw_path`` [m]; ``inf`` if not found.
+    iterations : int
+        Planner iterations used (RRT*: samples drawn; see :meth:`Planner.plan`).
+    time_ms : float
+        Wall time of the query: planning plus shortening [ms].
+    planner : str
+        Planner name (one of :data:`PLANNERS`).
+    reason : str
+        Why no path was returned (empty if ``found``).
+    solve_ms, shorten_ms : float
+        The two parts of ``time_ms`` [ms].
+    tree : ndarray or None, shape (E, 2, 3)
+        The planner's graph edges (for plots), if requested.
+    seed : int or None
+        The seed the query ran with.
+    shortening : str
+        The post-processing applied (one of :data:`SHORTENINGS`).
+    motion_checks : int
+        Calls of the exact motion validator during planning.
+    """
+
+    found: bool
+    path: np.ndarray
+    raw_path: np.ndarray
+    length: float
+    raw_length: float
+    iterations: int
+    time_ms: float
+    planner: str
+    reason: str = ''
+    solve_ms: float = 0.0
+    shorten_ms: float = 0.0
+    tree: np.ndarray = None
+    seed: int = None
+    shortening: str = 'paper'
+    motion_checks: int = 0
+
+    def to_dict(self):
+        """Return the CLI's JSON view (keys as in ``quad-emergency plan --json``)."""
+        return {'found': self.found, 'path': self.path.tolist(),
+                'length': self.length if self.found else None,
+                'raw_length': self.raw_length if self.found else None,
+                'iterations': self.iterations, 'time_ms': self.time_ms,
+                'planner': self.planner}
+
+
+# --------------------------------------------------------------------------------------------
+# Exact segment / box geometry
+# --------------------------------------------------------------------------------------------
+
+def _pairs_hit(a, d, lo, hi):
+    """Return, elementwise over K pairs, whether a + t d (t in [0, 1]) meets box [lo, hi].
+
+    All arguments broadcast to shape (..., 3); the result has shape (...). Closed boxes:
+    touching counts. Axes with d = 0 (segment parallel to that slab) use a containment test.
+    """
+    parallel = d == 0.0
+    inv = 1.0 / np.where(parallel, 1.0, d)
+    ta = (lo - a) * inv
+    tb = (hi - a) * inv
+    within = (a >= lo) & (a <= hi)
+    t_in = np.where(parallel, np.where(within, -np.inf, np.inf), np.minimum(ta, tb))
+    t_out = np.where(parallel, np.where(within, np.inf, -np.inf), np.maximum(ta, tb))
+    enter = np.maximum(t_in.max(axis=-1), 0.0)
+    leave = np.minimum(t_out.min(axis=-1), 1.0)
+    return enter <= leave
+
+
+def _segment_meets_box(ax, ay, az, dx, dy, dz, box):
+    """Return True if a + t d (t in [0, 1]) meets the closed box (scalar slab test).
+
+    ``box`` is ``(xmin, ymin, zmin, xmax, ymax, zmax)`` [m]; same semantics as
+    :func:`_pairs_hit`, with early exits.
+    """
+    t0 = 0.0
+    t1 = 1.0
+    for a, d, lo, hi in ((ax, dx, box[0], box[3]), (ay, dy, box[1], box[4]),
+                         (az, dz, box[2], box[5])):
+        if d == 0.0:
+            if a < lo or a > hi:
+                return False
+            continue
+        ta = (lo - a) / d
+        tb = (hi - a) / d
+        if ta > tb:
+            ta, tb = tb, ta
+        if ta > t0:
+            t0 = ta
+        if tb < t1:
+            t1 = tb
+        if t0 > t1:
+            return False
+    return True
+
+
+def segments_hit_boxes(p0, p1, box_min, box_max):
+    """Return which segments meet which closed axis-aligned boxes (slab method).
+
+    Parameters
+    ----------
+    p0, p1 : array_like, shape (3,) or (S, 3)
+        Segment end points [m].
+    box_min, box_max : array_like, shape (M, 3)
+        Box corners [m].
+
+    Returns
+    -------
+    ndarray of bool, shape (S, M) (or (M,) for a single segment)
+        True where the segment has at least one point in the closed box (touching counts).
+    """
+    p0 = np.asarray(p0, dtype=float)
+    p1 = np.asarray(p1, dtype=float)
+    a = np.atleast_2d(p0)[:, None, :]
+    d = np.atleast_2d(p1)[:, None, :] - a
+    lo = np.asarray(box_min, dtype=float).reshape(-1, 3)[None, :, :]
+    hi = np.asarray(box_max, dtype=float).reshape(-1, 3)[None, :, :]
+    hit = _pairs_hit(a, d, lo, hi)
+    return hit[0] if p0.ndim == 1 else hit
+
+
+def path_length(points):
+    """Return the length of a polyline ``points`` (N, 3) [m] (0 for fewer than 2 points)."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(pts) < 2:
+        return 0.0
+    return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+
+
+def shortest_through_vertices(points, edge_free):
+    """Return the shortest chain of free straight edges among a path's vertices (Sec. IV.B).
+
+    The visibility graph of the vertices (an edge wherever ``edge_free`` accepts the straight
+    segment) is searched with Dijkstra from the first to the last vertex. The input's own
+    consecutive edges are always kept, so the result is never longer than the input.
+
+    Parameters
+    ----------
+    points : array_like, shape (N, 3)
+        Path vertices [m], start first.
+    edge_free : callable
+        ``edge_free(p0, p1) -> ndarray of bool (S,)`` for segment arrays of shape (S, 3).
+
+    Returns
+    -------
+    ndarray, shape (K, 3)
+        The shortened path (a subsequence-in-any-order of the input, same end points).
+    ndarray of int, shape (K,)
+        Indices of its vertices in ``points``.
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    n = len(pts)
+    if n <= 2:
+        return pts.copy(), np.arange(n)
+    i, j = np.triu_indices(n, k=2)
+    weight = np.full((n, n), np.inf)
+    free = np.asarray(edge_free(pts[i], pts[j]), dtype=bool)
+    dist = np.linalg.norm(pts[j] - pts[i], axis=1)
+    weight[i[free], j[free]] = dist[free]
+    k = np.arange(n - 1)
+    weight[k, k + 1] = np.linalg.norm(pts[k + 1] - pts[k], axis=1)
+    weight = np.minimum(weight, weight.T)
+    # Dense Dijkstra: n is the number of path vertices (tens), so O(n^2) is cheap.
+    best = np.full(n, np.inf)
+    best[0] = 0.0
+    previous = np.full(n, -1)
+    done = np.zeros(n, dtype=bool)
+    for _ in range(n):
+        u = int(np.argmin(np.where(done, np.inf, best)))
+        if u == n - 1 or not math.isfinite(best[u]):
+            break
+        done[u] = True
+        via = best[u] + weight[u]
+        better = (via < best) & ~done
+        best[better] = via[better]
+        previous[better] = u
+    order = [n - 1]
+    while order[-1] != 0:
+        order.append(int(previous[order[-1]]))
+    order = np.array(order[::-1])
+    return pts[order], order
+
+
+# --------------------------------------------------------------------------------------------
+# OMPL glue
+# --------------------------------------------------------------------------------------------
+
+def _ompl():
+    """Import the OMPL modules (kept out of module import time)."""
+    from ompl import base as ob, geometric as og, util as ou
+    return ob, og, ou
+
+
+@contextmanager
+def _ompl_log_level(level):
+    """Temporarily set OMPL's global log level."""
+    _ob, _og, ou = _ompl()
+    previous = ou.getLogLevel()
+    ou.setLogLevel(level)
+    try:
+        yield
+    finally:
+        ou.setLogLevel(previous)
+
+
+def seed_ompl(seed):
+    """Seed OMPL's global RNG seed generator so the next planner objects repeat their samples.
+
+    OMPL derives every RNG instance's seed from one global generator. Re-seeding it after
+    instances exist is legal but logs an error ("Changing seed now will not lead to
+    deterministic sampling", true only for instances already created); :meth:`Planner.plan`
+    creates all of its OMPL objects after this call, so the message is silenced here.
+
+    Parameters
+    ----------
+    seed : int
+        Non-negative seed; OMPL rejects 0, so ``seed + 1`` is passed on.
+    """
+    _ob, _og, ou = _ompl()
+    seed = int(seed)
+    if seed < 0:
+        raise ValueError(f'seed must be >= 0, got {seed}')
+    with _ompl_log_level(ou.LOG_NONE):
+        ou.RNG.setSeed(seed % 0xFFFFFFFE + 1)
+
+
+def _motion_validator_class():
+    """Return the exact motion-validator class (defined lazily: it subclasses an OMPL type)."""
+    ob, _og, _ou = _ompl()
+
+    class ExactMotionValidator(ob.MotionValidator):
+        """Check a straight motion exactly against the inflated boxes."""
+
+        def __init__(self, si, segment_free):
+            super().__init__(si)
+            self._segment_free = segment_free
+            self.calls = 0
+
+        def checkMotion(self, s1, s2, *_last_valid):  # noqa: N802 (OMPL's name)
+            """Return True if the straight segment s1 -> s2 is collision-free."""
+            self.calls += 1
+            return self._segment_free((s1[0], s1[1], s1[2]), (s2[0], s2[1], s2[2]))
+
+    return ExactMotionValidator
+
+
+def _to_array(states):
+    """Return OMPL 3-D states as an (N, 3) array."""
+    return np.array([(s[0], s[1], s[2]) for s in states], dtype=float).reshape(-1, 3)
+
+
+# --------------------------------------------------------------------------------------------
+# Planner
+# --------------------------------------------------------------------------------------------
+
+class Planner:
+    """Plan collision-free paths on one obstacle map (paper Sec. IV.B).
+
+    Built once per map (the inflated boxes and bounds are precomputed); :meth:`plan` answers
+    one query and creates its OMPL objects locally, so nothing OMPL outlives a query.
+
+    Parameters
+    ----------
+    obstacle_map : quad_emergency.core.maps.ObstacleMap
+        Bounds and cuboid obstacles [m; world ENU].
+    config : PlannerConfig, optional
+        Settings; keyword arguments override its fields (e.g. ``margin=5.0``).
+
+    Raises
+    ------
+    ValueError
+        If the floor clearance leaves no room below the top of the map.
+    """
+
+    def __init__(self, obstacle_map, config=None, **overrides):
+        self.map = obstacle_map
+        self.config = replace(config or PlannerConfig(), **overrides)
+        m = self.config.margin
+        self.box_min = obstacle_map.box_min - m  # (M, 3) [m]
+        self.box_max = obstacle_map.box_max + m  # (M, 3) [m]
+        self.names = tuple(b.name for b in obstacle_map.obstacles)
+        self.bounds_min = np.asarray(obstacle_map.bounds.min, dtype=float)
+        self.bounds_max = np.asarray(obstacle_map.bounds.max, dtype=float)
+        self.floor_z = float(self.bounds_min[2] + self.config.floor_clearance)  # [m]
+        if self.floor_z >= self.bounds_max[2]:
+            raise ValueError(f'floor clearance {self.config.floor_clearance} m leaves no room '
+                             f'below the map top z = {self.bounds_max[2]} m')
+        self._origin = (float(self.bounds_min[0]), float(self.bounds_min[1]))
+        self._build_grid()
+
+    # ---- collision checking -----------------------------------------------------------------
+
+    def _build_grid(self):
+        """Bin the inflated boxes into x-y columns for the per-motion broad phase."""
+        extent = self.bounds_max[:2] - self.bounds_min[:2]
+        self._cell = float(max(self.config.step, extent.max() / 128.0))  # [m]
+        self._shape = tuple(int(n) for n in np.maximum(np.ceil(extent / self._cell), 1))
+        nx, ny = self._shape
+        cells = [[[] for _ in range(ny)] for _ in range(nx)]
+        first = np.floor((self.box_min[:, :2] - self.bounds_min[:2]) / self._cell).astype(int)
+        last = np.floor((self.box_max[:, :2] - self.bounds_min[:2]) / self._cell).astype(int)
+        first = np.clip(first, 0, [nx - 1, ny - 1])
+        last = np.clip(last, 0, [nx - 1, ny - 1])
+        for k in range(len(self.box_min)):
+            corners = tuple(float(v) for v in self.box_min[k]) + tuple(
+                float(v) for v in self.box_max[k])
+            for i in range(first[k, 0], last[k, 0] + 1):
+                for j in range(first[k, 1], last[k, 1] + 1):
+                    cells[i][j].append(corners)
+        self._cells = [[tuple(c) for c in column] for column in cells]
+
+    def segment_free(self, p0, p1):
+        """Return True if the segment p0 -> p1 [m] misses every inflated box (exact).
+
+        The motion validator's hot path: the segment's x-y extent selects grid columns and
+        each box listed there gets a scalar slab test (cheaper than numpy for the one to four
+        boxes a 50 m motion meets); a segment spanning more than four columns goes to the
+        vectorised :meth:`segments_free`.
+        """
+        ax, ay, az = p0
+        bx, by, bz = p1
+        ox, oy = self._origin
+        cell = self._cell
+        nx, ny = self._shape
+        i0 = min(max(int((min(ax, bx) - ox) // cell), 0), nx - 1)
+        i1 = min(max(int((max(ax, bx) - ox) // cell), 0), nx - 1)
+        j0 = min(max(int((min(ay, by) - oy) // cell), 0), ny - 1)
+        j1 = min(max(int((max(ay, by) - oy) // cell), 0), ny - 1)
+        if (i1 - i0 + 1) * (j1 - j0 + 1) > 4:
+            return bool(self.segments_free(np.array([p0], dtype=float),
+                                           np.array([p1], dtype=float))[0])
+        dx = bx - ax
+        dy = by - ay
+        dz = bz - az
+        for i in range(i0, i1 + 1):
+            column = self._cells[i]
+            for j in range(j0, j1 + 1):
+                for box in column[j]:
+                    if _segment_meets_box(ax, ay, az, dx, dy, dz, box):
+                        return False
+        return True
+
+    def segments_free(self, p0, p1, chunk=100000):
+        """Return which segments (S, 3) -> (S, 3) [m] miss every inflated box (exact).
+
+        Vectorised: an axis-aligned bounding-box overlap test selects (segment, box) pairs,
+        the slab test runs on those pairs only.
+        """
+        p0 = np.asarray(p0, dtype=float).reshape(-1, 3)
+        p1 = np.asarray(p1, dtype=float).reshape(-1, 3)
+        out = np.ones(len(p0), dtype=bool)
+        if len(self.box_min) == 0:
+            return out
+        step = max(1, chunk // len(self.box_min))
+        for k in range(0, len(p0), step):
+            a, b = p0[k:k + step], p1[k:k + step]
+            lo = np.minimum(a, b)[:, None, :]
+            hi = np.maximum(a, b)[:, None, :]
+            near = ((hi >= self.box_min[None]) & (lo <= self.box_max[None])).all(axis=2)
+            s, m = np.nonzero(near)
+            if s.size:
+                hit = _pairs_hit(a[s], b[s] - a[s], self.box_min[m], self.box_max[m])
+                out[k + s[hit]] = False
+        return out
+
+    def point_free(self, p):
+        """Return True if the point p [m] is in bounds, above the floor and outside the boxes."""
+        q = np.asarray(p, dtype=float)
+        if np.any(q < self.bounds_min) or np.any(q > self.bounds_max) or q[2] < self.floor_z:
+            return False
+        return not bool(((q >= self.box_min) & (q <= self.box_max)).all(axis=1).any())
+
+    def path_free(self, path):
+        """Return True if every segment of ``path`` (N, 3) [m] misses every inflated box."""
+        pts = np.asarray(path, dtype=float).reshape(-1, 3)
+        return bool(len(pts) < 2 or self.segments_free(pts[:-1], pts[1:]).all())
+
+    def _check_endpoint(self, point, what):
+        """Validate a query end point; return its floor-level projection [m]."""
+        p = np.asarray(point, dtype=float).reshape(-1)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise PlanningError(f'{what} must be 3 finite coordinates [m], got {point!r}')
+        text = f'{what} ({p[0]:g}, {p[1]:g}, {p[2]:g}) m'
+        if np.any(p < self.bounds_min) or np.any(p > self.bounds_max):
+            lo = ', '.join(f'{v:g}' for v in self.bounds_min)
+            hi = ', '.join(f'{v:g}' for v in self.bounds_max)
+            raise PlanningError(f'{text} is outside the map bounds ({lo}) .. ({hi}) m')
+        inside = np.flatnonzero(((p >= self.box_min) & (p <= self.box_max)).all(axis=1))
+        if inside.size:
+            box = self.map.obstacles[inside[0]]
+            raw = box.contains(p)
+            where = 'inside' if raw else f'within the {self.config.margin:g} m margin of'
+            raise PlanningError(f"{text} lies {where} obstacle '{box.name}' "
+                                f'(min {box.min}, max {box.max})')
+        top = np.array([p[0], p[1], max(p[2], self.floor_z)])
+        if top[2] > p[2]:
+            hit = segments_hit_boxes(p, top, self.box_min, self.box_max)
+            if hit.any():
+                box = self.map.obstacles[int(np.flatnonzero(hit)[0])]
+                raise PlanningError(f"{text}: the vertical leg to the floor clearance "
+                                    f'z = {self.floor_z:g} m meets obstacle '
+                                    f"'{box.name}' (grown by {self.config.margin:g} m)")
+        return p, top
+
+    # ---- planning ---------------------------------------------------------------------------
+
+    def plan(self, start_w, goal_w, *, planner='rrtstar', samples=None, until_found=False,
+             time_s=None, seed=None, shortening='paper', keep_tree=False):
+        """Plan a path from ``start_w`` to ``goal_w`` (paper Sec. IV.B, scenarios (i)/(ii)).
+
+        Parameters
+        ----------
+        start_w, goal_w : array_like, shape (3,)
+            Start (vehicle position) and goal (landing spot) [m; world ENU]. End points below
+            the floor clearance are joined to it by a vertical leg.
+        planner : str
+            One of :data:`PLANNERS` (default RRT*).
+        samples : int, optional
+            Iteration budget. Scenario (i) (``until_found=False``): run exactly this many
+            iterations and return the best path in the tree (default ``config.samples``,
+            2000); RRT*/RRT draw one sample per iteration. Scenario (ii): a cap (default
+            ``config.max_samples``). BIT* counts its own iterations (edge expansions);
+            RRTConnect counts loop passes.
+        until_found : bool
+            Scenario (ii): stop at the first path found.
+        time_s : float, optional
+            Wall-time budget [s]; alone (no ``samples``, not ``until_found``) it is an anytime
+            run for that long. Always capped by ``config.max_time_s``.
+        seed : int, optional
+            Seed for OMPL's RNG (re-seeded for this query; repeatable with an iteration budget).
+        shortening : str
+            ``'paper'`` (the vertex search), ``'ompl'`` (``PathSimplifier.simplifyMax``) or
+            ``'none'``.
+        keep_tree : bool
+            Return the planner's graph edges in :attr:`PlanResult.tree`.
+
+        Returns
+        -------
+        PlanResult
+            ``found=False`` with a ``reason`` if no path was found within the budget.
+
+        Raises
+        ------
+        PlanningError
+            If the start or goal lies outside the bounds, inside an inflated obstacle, or under
+            one (vertical leg blocked).
+        ValueError
+            On an unknown planner or shortening name, or a bad budget.
+        """
+        if planner not in PLANNERS:
+            raise ValueError(f'unknown planner {planner!r}; known: {list(PLANNERS)}')
+        if shortening not in SHORTENINGS:
+            raise ValueError(f'unknown shortening {shortening!r}; known: {list(SHORTENINGS)}')
+        start, start_top = self._check_endpoint(start_w, 'start')
+        goal, goal_top = self._check_endpoint(goal_w, 'goal')
+        cfg = self.config
+        if samples is not None and int(samples) < 1:
+            raise ValueError(f'samples must be >= 1, got {samples!r}')
+        if time_s is not None and not (time_s > 0):
+            raise ValueError(f'time_s must be > 0 s, got {time_s!r}')
+        if until_found:
+            budget = int(samples) if samples is not None else cfg.max_samples
+        elif samples is not None:
+            budget = int(samples)
+        elif time_s is not None:
+            budget = None
+        else:
+            budget = cfg.samples
+        deadline_s = min(time_s, cfg.max_time_s) if time_s is not None else cfg.max_time_s
+        if seed is not None:
+            seed_ompl(seed)
+        _ob, _og, ou = _ompl()
+        t0 = time.perf_counter()
+        with _ompl_log_level(ou.LOG_WARN):
+            out = self._solve(start_top, goal_top, planner, budget, until_found, deadline_s,
+                              shortening == 'ompl', keep_tree)
+        t1 = time.perf_counter()
+        solve_ms = (t1 - t0) * 1e3 - out['simplify_ms']
+        common = dict(iterations=out['iterations'], planner=planner, tree=out['tree'],
+                      seed=seed, shortening=shortening, motion_checks=out['motion_checks'],
+                      solve_ms=solve_ms)
+        if out['raw'] is None:
+            empty = np.zeros((0, 3))
+            return PlanResult(False, empty, empty, math.inf, math.inf, time_ms=solve_ms,
+                              reason=out['reason'], **common)
+        legs_start = [start] if start_top[2] > start[2] else []
+        legs_goal = [goal] if goal_top[2] > goal[2] else []
+        raw = np.vstack(legs_start + [out['raw']] + legs_goal)
+        if shortening == 'paper':
+            mid, _ = shortest_through_vertices(out['raw'], self.segments_free)
+        elif shortening == 'ompl':
+            mid = out['simplified']
+        else:
+            mid = out['raw']
+        path = np.vstack(legs_start + [mid] + legs_goal)
+        t2 = time.perf_counter()
+        if not self.path_free(path):  # pragma: no cover - would be a bug in the checker
+            raise RuntimeError('internal error: the returned path meets an inflated obstacle')
+        return PlanResult(True, path, raw, path_length(path), path_length(raw),
+                          time_ms=(t2 - t0) * 1e3,
+                          shorten_ms=(t2 - t1) * 1e3 + out['simplify_ms'], **common)
+
+    def _solve(self, start_top, goal_top, name, budget, until_found, deadline_s, simplify,
+               keep_tree):
+        """Run one OMPL planner between floor-level end points; return a dict of outputs."""
+        ob, og, _ou = _ompl()
+        space = ob.RealVectorStateSpace(3)
+        bounds = ob.RealVectorBounds(3)
+        low = (self.bounds_min[0], self.bounds_min[1], self.floor_z)
+        for axis in range(3):
+            bounds.setLow(axis, float(low[axis]))
+            bounds.setHigh(axis, float(self.bounds_max[axis]))
+        space.setBounds(bounds)
+        si = ob.SpaceInformation(space)
+        si.setStateValidityChecker(lambda s: self.point_free((s[0], s[1], s[2])))
+        validator = _motion_validator_class()(si, self.segment_free)
+        si.setMotionValidator(validator)
+        si.setup()
+        start = space.allocState()
+        goal = space.allocState()
+        for axis in range(3):
+            start[axis] = float(start_top[axis])
+            goal[axis] = float(goal_top[axis])
+        pdef = ob.ProblemDefinition(si)
+        pdef.setStartAndGoalStates(start, goal)
+        objective = ob.PathLengthOptimizationObjective(si)
+        if until_found:
+            # Any finite cost satisfies the objective: the RRT* family stops at its first path.
+            objective.setCostThreshold(ob.Cost(math.inf))
+        pdef.setOptimizationObjective(objective)
+        planner = self._make_planner(name, si)
+        planner.setProblemDefinition(pdef)
+        planner.setup()
+
+        counter = planner.numIterations if hasattr(planner, 'numIterations') else None
+        passes = [0]
+        began = time.perf_counter()
+        deadline = began + deadline_s
+
+        def stop():
+            passes[0] += 1
+            if until_found and pdef.hasExactSolution():
+                return True
+            done = counter() if counter is not None else passes[0] - 1
+            return (budget is not None and done >= budget) or time.perf_counter() >= deadline
+
+        planner.solve(ob.PlannerTerminationCondition(stop))
+        iterations = int(counter()) if counter is not None else passes[0] - 1
+        out = dict(iterations=iterations, tree=self._tree(planner, si) if keep_tree else None,
+                   motion_checks=validator.calls, raw=None, simplified=None, reason='',
+                   simplify_ms=0.0)
+        if not pdef.hasExactSolution():
+            spent = time.perf_counter() - began
+            if budget is not None and iterations >= budget:
+                limit = f'{budget} iterations ({spent * 1e3:.0f} ms)'
+            else:
+                limit = f'{deadline_s:g} s ({iterations} iterations)'
+            gap = pdef.getSolutionDifference() if pdef.hasApproximateSolution() else math.nan
+            reason = f'no path within {limit} of {name}'
+            if math.isfinite(gap):
+                reason += f'; the tree came within {gap:.1f} m of the goal'
+            out['reason'] = reason
+            return out
+        solution = pdef.getSolutionPath()
+        out['raw'] = _to_array(solution.getStates())
+        if simplify:
+            t0 = time.perf_counter()
+            copy = og.PathGeometric(solution)
+            og.PathSimplifier(si).simplifyMax(copy)
+            out['simplified'] = _to_array(copy.getStates())
+            out['simplify_ms'] = (time.perf_counter() - t0) * 1e3
+        return out
+
+    def _make_planner(self, name, si):
+        """Return a configured OMPL planner by name."""
+        _ob, og, _ou = _ompl()
+        cfg = self.config
+        if name in ('rrtstar', 'informedrrtstar'):
+            planner = og.RRTstar(si) if name == 'rrtstar' else og.InformedRRTstar(si)
+            planner.setRange(cfg.step)
+            planner.setRewireFactor(cfg.rewire_factor)
+            planner.setKNearest(cfg.k_nearest)
+            planner.setGoalBias(cfg.goal_bias)
+        elif name == 'rrt':
+            planner = og.RRT(si)
+            planner.setRange(cfg.step)
+            planner.setGoalBias(cfg.goal_bias)
+        elif name == 'rrtconnect':
+            planner = og.RRTConnect(si)
+            planner.setRange(cfg.step)
+        else:
+            planner = og.BITstar(si)
+            planner.setName('kBITstar' if cfg.k_nearest else 'BITstar')
+            planner.setRewireFactor(cfg.rewire_factor)
+            planner.setUseKNearest(cfg.k_nearest)
+        return planner
+
+    @staticmethod
+    def _tree(planner, si):
+        """Return the planner's graph edges as an (E, 2, 3) array [m]."""
+        ob, _og, _ou = _ompl()
+        data = ob.PlannerData(si)
+        planner.getPlannerData(data)
+        n = data.numVertices()
+        vertices = _to_array([data.getVertex(i).getState() for i in range(n)])
+        pairs = [(i, j) for i in range(n) for j in data.getEdges(i)]
+        if not pairs:
+            return np.zeros((0, 2, 3))
+        index = np.array(pairs, dtype=int)
+        return np.stack([vertices[index[:, 0]], vertices[index[:, 1]]], axis=1)
