@@ -1,6 +1,5 @@
 """Install quad_emergency as an ament_python package (colcon) or with pip."""
 
-from glob import glob
 import os
 
 from setuptools import find_packages, setup

@@ -29,16 +29,16 @@ def test_paper_minimum_power_hover(paper):
 
 
 def test_weight_and_yaw_balance_by_hand(vehicle, paper):
-    a, l, g, m = 0.4, vehicle.arm_length, vehicle.gravity, vehicle.mass
+    a, arm, g, m = 0.4, vehicle.arm_length, vehicle.gravity, vehicle.mass
     f = m * g / (2.0 * math.cos(a))                       # weight on n = z
     assert paper.thrusts[0] == pytest.approx(f, rel=1e-9)
     # yaw: tilt lever -2 l sin(a) f, reaction +2 k_tau f (R1/R3 spin negative), drag -beta r
-    r = 2.0 * f * (vehicle.reaction_torque_coefficient - l * math.sin(a)) / vehicle.yaw_drag
+    r = 2.0 * f * (vehicle.reaction_torque_coefficient - arm * math.sin(a)) / vehicle.yaw_drag
     assert paper.omega_body[2] == pytest.approx(r, rel=1e-9)
     # eq. (prop_f) as printed, solved for omega with this r
     k, rb = vehicle.bet_constant, vehicle.blade_radius
     w = paper.rotor_speeds[0]
-    printed = k * (rb ** 3 * w ** 2 / 3 + rb ** 3 * r ** 2 / 3 + rb * r ** 2 * l ** 2 / 2
+    printed = k * (rb ** 3 * w ** 2 / 3 + rb ** 3 * r ** 2 / 3 + rb * r ** 2 * arm ** 2 / 2
                    + 2 * rb ** 3 * r * w / 3)
     assert printed == pytest.approx(f, rel=1e-9)
     # eq. (motor_power)
@@ -46,9 +46,9 @@ def test_weight_and_yaw_balance_by_hand(vehicle, paper):
 
 
 def test_tau_p_is_eq_prop_tau_in_the_motor_frame(vehicle, paper):
-    k, rb, l = vehicle.bet_constant, vehicle.blade_radius, vehicle.arm_length
+    k, rb, arm = vehicle.bet_constant, vehicle.blade_radius, vehicle.arm_length
     r, w = paper.omega_body[2], paper.rotor_speeds[0]
-    magnitude = k * (rb ** 3 * r * l * w + rb ** 3 * r ** 2 * l) / 3.0
+    magnitude = k * (rb ** 3 * r * arm * w + rb ** 3 * r ** 2 * arm) / 3.0
     assert magnitude == pytest.approx(0.0619, abs=1e-4)
     for i in (0, 2):       # both along -y of their own motor frame, cancelling in the body
         assert paper.tau_p[i] == pytest.approx((0.0, -magnitude, 0.0), abs=1e-12)

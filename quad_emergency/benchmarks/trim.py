@@ -28,8 +28,8 @@ def run(quick=False):
     ]
     rows = []
     for label, fn, per in cases:
-        med, lo, hi = median_time(fn, repeat=max(5, repeat // (5 if per == 1 and
-                                                              'search' in label else 1)))
+        slow = 'search' in label
+        med, lo, hi = median_time(fn, repeat=max(5, repeat // 5) if slow else repeat)
         rows.append((label, f'{med / per * 1e3:.4f}', f'{lo / per * 1e3:.4f}',
                      f'{hi / per * 1e3:.4f}'))
     best = best_relaxed_hover(vehicle, (4,))

@@ -71,7 +71,7 @@ def format_solution(sol):
             f'  omega_body   : {vec(sol.omega_body)} rad/s',
             f'  rotor speeds : {vec(sol.rotor_speeds)} rad/s',
             f'  thrusts      : {vec(sol.thrusts)} N',
-            f'  tau_p (M_i)  : ' + ', '.join(vec(t, '{:.3g}') for t in sol.tau_p) + ' N m',
+            '  tau_p (M_i)  : ' + ', '.join(vec(t, '{:.3g}') for t in sol.tau_p) + ' N m',
             f'  power        : {sol.power:.4f} W',
             f'  residual max : {sol.residual_max:.2e}']
     return '\n'.join(lines)
