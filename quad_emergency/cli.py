@@ -10,7 +10,7 @@ import sys
 
 from .core.fileio import ConfigError
 
-COMMAND_MODULES = ('hover', 'design', 'bench', 'landing')
+COMMAND_MODULES = ('hover', 'design', 'bench', 'landing', 'plan', 'simulate')
 
 
 def build_parser():

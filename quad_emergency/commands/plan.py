@@ -1,4 +1,4 @@
-"""``quad-emergency plan``: collision-free path to a landing spot (RRT* + shortening, Sec. IV.B)."""
+"""``quad-emergency plan``: collision-free path to a landing spot (RRT*, paper Sec. IV.B)."""
 
 import sys
 

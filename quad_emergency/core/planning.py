@@ -20,16 +20,18 @@ Geometry (world ENU, metres):
   boxes) by a Python ``ompl.base.MotionValidator``; states are never sampled along an edge.
 
 OMPL mapping of the paper's settings: the step is OMPL's ``range`` (50 m). OMPL's RRT* rewires
-within ``r(n) = min(range, rewire_factor * r*(log n / n)^(1/3))`` (radius mode), so a 150 m
-rewire radius with a 50 m step is not expressible: with range 50 m the rewire radius is 50 m for
-every tree size that matters here (``r(n) > 50 m`` until ~10^5 vertices on a 1 km city). See
-``docs/planning.md`` for the measured effect of the alternatives (range 150 m; k-nearest mode).
+within ``r(n) = min(range, rewire_factor * r_rrt (log n / n)^(1/3))`` in radius mode and skips
+neighbours farther than ``range`` in k-nearest mode, so a 150 m rewire radius with a 50 m step
+is not expressible: with range 50 m the rewire radius is 50 m for every tree size that matters
+here (``r(n) > 50 m`` up to ~4 * 10^4 vertices on the 1 km city). ``docs/planning.md`` gives
+the measured effect of the alternatives (range 150 m, a larger rewire factor, k-nearest).
 
 Nothing here imports rclpy; a :class:`Planner` is built once per map and answers many queries.
 """
 
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
+import functools
 import math
 import time
 
@@ -124,7 +126,8 @@ class PlanResult:
     solve_ms, shorten_ms : float
         The two parts of ``time_ms`` [ms].
     tree : ndarray or None, shape (E, 2, 3)
-        The planner's graph edges (for plots), if requested.
+        The planner's graph edges (for plots), if requested (not for BIT*, whose
+        ``getPlannerData`` leaks in these bindings).
     seed : int or None
         The seed the query ran with.
     shortening : str
@@ -257,7 +260,7 @@ def shortest_through_vertices(points, edge_free):
     Returns
     -------
     ndarray, shape (K, 3)
-        The shortened path (a subsequence-in-any-order of the input, same end points).
+        The shortened path: some of the input's vertices (in any order), same end points.
     ndarray of int, shape (K,)
         Indices of its vertices in ``points``.
     """
@@ -287,6 +290,8 @@ def shortest_through_vertices(points, edge_free):
         better = (via < best) & ~done
         best[better] = via[better]
         previous[better] = u
+    if not math.isfinite(best[n - 1]):  # pragma: no cover - consecutive edges are kept
+        raise RuntimeError('internal error: the path end is unreachable in its own graph')
     order = [n - 1]
     while order[-1] != 0:
         order.append(int(previous[order[-1]]))
@@ -337,6 +342,7 @@ def seed_ompl(seed):
         ou.RNG.setSeed(seed % 0xFFFFFFFE + 1)
 
 
+@functools.lru_cache(maxsize=None)
 def _motion_validator_class():
     """Return the exact motion-validator class (defined lazily: it subclasses an OMPL type)."""
     ob, _og, _ou = _ompl()
@@ -488,6 +494,19 @@ class Planner:
         pts = np.asarray(path, dtype=float).reshape(-1, 3)
         return bool(len(pts) < 2 or self.segments_free(pts[:-1], pts[1:]).all())
 
+    def shorten(self, path):
+        """Return the paper's shortening of ``path`` (N, 3) [m] (Sec. IV.B).
+
+        The shortest chain of collision-free straight edges among the path's vertices
+        (:func:`shortest_through_vertices`); a vertical first or last leg below the floor
+        clearance is kept as it is, so no shortcut dips under the floor.
+        """
+        pts = np.asarray(path, dtype=float).reshape(-1, 3)
+        first = 1 if len(pts) > 2 and pts[0, 2] < self.floor_z - 1e-9 else 0
+        last = len(pts) - 1 if len(pts) > 2 and pts[-1, 2] < self.floor_z - 1e-9 else len(pts)
+        mid, _ = shortest_through_vertices(pts[first:last], self.segments_free)
+        return np.vstack([pts[:first], mid, pts[last:]])
+
     def _check_endpoint(self, point, what):
         """Validate a query end point; return its floor-level projection [m]."""
         p = np.asarray(point, dtype=float).reshape(-1)
@@ -545,7 +564,7 @@ class Planner:
             ``'paper'`` (the vertex search), ``'ompl'`` (``PathSimplifier.simplifyMax``) or
             ``'none'``.
         keep_tree : bool
-            Return the planner's graph edges in :attr:`PlanResult.tree`.
+            Return the planner's graph edges in :attr:`PlanResult.tree` (ignored for BIT*).
 
         Returns
         -------
@@ -583,40 +602,36 @@ class Planner:
         if seed is not None:
             seed_ompl(seed)
         _ob, _og, ou = _ompl()
-        t0 = time.perf_counter()
         with _ompl_log_level(ou.LOG_WARN):
             out = self._solve(start_top, goal_top, planner, budget, until_found, deadline_s,
                               shortening == 'ompl', keep_tree)
-        t1 = time.perf_counter()
-        solve_ms = (t1 - t0) * 1e3 - out['simplify_ms']
         common = dict(iterations=out['iterations'], planner=planner, tree=out['tree'],
                       seed=seed, shortening=shortening, motion_checks=out['motion_checks'],
-                      solve_ms=solve_ms)
+                      solve_ms=out['solve_ms'])
         if out['raw'] is None:
             empty = np.zeros((0, 3))
-            return PlanResult(False, empty, empty, math.inf, math.inf, time_ms=solve_ms,
+            return PlanResult(False, empty, empty, math.inf, math.inf, time_ms=out['solve_ms'],
                               reason=out['reason'], **common)
+        t1 = time.perf_counter()
         legs_start = [start] if start_top[2] > start[2] else []
         legs_goal = [goal] if goal_top[2] > goal[2] else []
         raw = np.vstack(legs_start + [out['raw']] + legs_goal)
         if shortening == 'paper':
-            mid, _ = shortest_through_vertices(out['raw'], self.segments_free)
-        elif shortening == 'ompl':
-            mid = out['simplified']
+            path = self.shorten(raw)
         else:
-            mid = out['raw']
-        path = np.vstack(legs_start + [mid] + legs_goal)
-        t2 = time.perf_counter()
+            mid = out['simplified'] if shortening == 'ompl' else out['raw']
+            path = np.vstack(legs_start + [mid] + legs_goal)
+        shorten_ms = (time.perf_counter() - t1) * 1e3 + out['simplify_ms']
         if not self.path_free(path):  # pragma: no cover - would be a bug in the checker
             raise RuntimeError('internal error: the returned path meets an inflated obstacle')
         return PlanResult(True, path, raw, path_length(path), path_length(raw),
-                          time_ms=(t2 - t0) * 1e3,
-                          shorten_ms=(t2 - t1) * 1e3 + out['simplify_ms'], **common)
+                          time_ms=out['solve_ms'] + shorten_ms, shorten_ms=shorten_ms, **common)
 
     def _solve(self, start_top, goal_top, name, budget, until_found, deadline_s, simplify,
                keep_tree):
         """Run one OMPL planner between floor-level end points; return a dict of outputs."""
         ob, og, _ou = _ompl()
+        began = time.perf_counter()
         space = ob.RealVectorStateSpace(3)
         bounds = ob.RealVectorBounds(3)
         low = (self.bounds_min[0], self.bounds_min[1], self.floor_z)
@@ -647,23 +662,27 @@ class Planner:
 
         counter = planner.numIterations if hasattr(planner, 'numIterations') else None
         passes = [0]
-        began = time.perf_counter()
-        deadline = began + deadline_s
+        deadline = time.perf_counter() + deadline_s
 
         def stop():
+            # RRTConnect/RRT stop at their first path by themselves, the RRT* family and BIT*
+            # through the objective's infinite cost threshold; this adds the budgets.
             passes[0] += 1
-            if until_found and pdef.hasExactSolution():
-                return True
             done = counter() if counter is not None else passes[0] - 1
             return (budget is not None and done >= budget) or time.perf_counter() >= deadline
 
         planner.solve(ob.PlannerTerminationCondition(stop))
         iterations = int(counter()) if counter is not None else passes[0] - 1
-        out = dict(iterations=iterations, tree=self._tree(planner, si) if keep_tree else None,
-                   motion_checks=validator.calls, raw=None, simplified=None, reason='',
-                   simplify_ms=0.0)
-        if not pdef.hasExactSolution():
-            spent = time.perf_counter() - began
+        found = pdef.hasExactSolution()
+        out = dict(iterations=iterations, motion_checks=validator.calls, reason='',
+                   raw=_to_array(pdef.getSolutionPath().getStates()) if found else None,
+                   simplified=None, simplify_ms=0.0)
+        spent = time.perf_counter() - began
+        out['solve_ms'] = spent * 1e3
+        # BIT*'s getPlannerData after a solve leaves a reference cycle in C++ (space, si and
+        # planner are never freed; nanobind reports them at exit): no tree for BIT*.
+        out['tree'] = self._tree(planner, si) if keep_tree and name != 'bitstar' else None
+        if not found:
             if budget is not None and iterations >= budget:
                 limit = f'{budget} iterations ({spent * 1e3:.0f} ms)'
             else:
@@ -674,11 +693,9 @@ class Planner:
                 reason += f'; the tree came within {gap:.1f} m of the goal'
             out['reason'] = reason
             return out
-        solution = pdef.getSolutionPath()
-        out['raw'] = _to_array(solution.getStates())
         if simplify:
             t0 = time.perf_counter()
-            copy = og.PathGeometric(solution)
+            copy = og.PathGeometric(pdef.getSolutionPath())
             og.PathSimplifier(si).simplifyMax(copy)
             out['simplified'] = _to_array(copy.getStates())
             out['simplify_ms'] = (time.perf_counter() - t0) * 1e3

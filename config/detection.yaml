@@ -1,0 +1,43 @@
+# Rotor-failure detector (quad_emergency.core.detection; docs/detection.md derives every
+# threshold from these figures). SI units. Every key is optional (a missing key keeps the
+# DetectionConfig default); an unknown key or a bad value is an error naming the key.
+
+# Sensors (must describe the real IMU / ESCs; config/sim.yaml uses the same figures)
+imu_rate: 1000.0                   # Hz, nominal IMU rate the test windows are built for
+gyro_noise: 0.11                   # rad/s, white gyro noise, std per sample
+accel_noise: 0.5                   # m/s^2, white accelerometer noise, std per sample
+esc_noise: 2.0                     # rad/s, measured rotor speed noise, std per sample
+
+# Error budget of one decision
+false_alarm_rate: 1.0e-3           # 1/h, design false-alarm rate of the IMU-only test
+isolation_error: 1.0e-6            # -, posterior probability left to a different rotor set
+confirm_false_alarm: 1.0e-6        # -, per-sample false alarm of the IMU test once ESC flags
+confirm_isolation_error: 1.0e-3    # -, as isolation_error, once ESC names the same rotor(s)
+fit_probability: 1.0e-6            # -, chi^2 tail of the residual the signature leaves over
+fit_allowance: 0.3                 # -, share of the statistic a real fault may leave over
+
+# Windows (rounded to whole IMU samples)
+reference_window: 0.064            # s, baseline (offset + trend) before the newest window
+change_windows: [0.002, 0.003, 0.004, 0.006, 0.008, 0.011, 0.016, 0.022, 0.032]  # s
+level_windows: [0.02, 0.04]        # s, absolute-residual test (catches a fault in a dropout)
+warmup: 0.1                        # s, after the first command or a gap, before testing
+max_gap: 2.5                       # IMU periods; a longer interval is a dropout (re-arm)
+
+# Model error the residual may show without a fault (std, on top of the sensor noise)
+angular_model_error: [2.0, 2.0, 4.0]       # rad/s^2, change of p, q, r acceleration
+momentum_model_error: 0.1                  # rad/s, rotor momentum step (lag spin-down)
+linear_model_error: [0.2, 0.2, 0.2]        # m/s^2, change of the specific force x, y, z
+level_angular_model_error: [5.0, 5.0, 8.0]  # rad/s^2, absolute angular residual
+level_linear_model_error: [1.5, 1.5, 1.5]  # m/s^2, absolute specific-force residual (drag)
+
+# Hypotheses
+min_loss_fraction: 0.5             # -, estimated thrust fraction lost to accept "rotor lost"
+max_loss_fraction: 2.0             # -, above this the residual is not a rotor loss
+detect_pairs: true                 # also test two opposing rotors lost (1+3, 2+4)
+pair_prior: 1.0e-3                 # -, odds of a pair against its single rotor (confidence)
+decay_modes: [instant, lag]        # spin-down shapes tested (lag: motor time constant)
+
+# ESC telemetry (a second channel; never declares alone)
+esc_relative_tolerance: 0.1        # -, speed deficit accepted as model error (fraction)
+esc_samples: 2                     # consecutive deficient samples that flag a rotor
+esc_timeout: 0.1                   # s, flag without IMU confirmation -> telemetry warning

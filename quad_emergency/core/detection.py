@@ -1,0 +1,1201 @@
+"""Rotor-failure detection and isolation from the IMU, the rotor commands and ESC telemetry.
+
+:class:`RotorFailureDetector` is step-driven (explicit state, time from the samples, no
+globals). It predicts, from the *commanded* rotor speeds passed through the motor lag, what the
+gyro and the accelerometer should read (eqs. (rot_motion), (trans_motion), (prop_f),
+(prop_tau) of :class:`~quad_emergency.core.dynamics.QuadrotorModel`), and tests the residual for
+the signature of a lost rotor (docs/detection.md has the derivation and the numbers):
+
+* Residuals, per IMU sample ``k`` (body FLU):
+
+  - angular, integrated so that no gyro is differentiated:
+    ``D_k = D_{k-1} + (y_k - y_{k-1}) - (b_{k-1} + b_k) dt / 2 + J (w_k - w_{k-1})`` with ``y``
+    the gyro, ``b`` the model's angular acceleration without the rotor-reaction term and ``J``
+    the map from rotor speeds to the body-rate change of that term (``I^-1 I_p a_i``), applied
+    exactly to the predicted speed change ``w``. White gyro noise stays white in ``D``.
+  - linear: ``e_k = accel_k - sum_i f_i a_i / m`` (drag and wind are unknown to the detector
+    and left to the baseline).
+
+* Hypotheses ``H_h``: rotor set ``h`` (1, 2, 3, 4, and 1+3, 2+4) lost, with a spin-down
+  ``mode``: ``instant`` (thrust gone at once: a step in acceleration) or ``lag`` (the rotor
+  spins down with the motor time constant: thrust ``~ exp(-2 t / T_m)``, plus the rotor's
+  angular momentum handed to the body). The signature of each (the change of the predicted
+  angular and linear acceleration when the rotors of ``h`` make nothing) comes from the model at
+  the current state.
+
+* Test: for each newest window of ``N`` samples (``change_windows``) a least-squares fit of the
+  fault shape on top of a baseline (offset + trend over ``reference_window``) gives a parameter
+  vector ``z`` with covariance ``V`` from the sensor noise (plus a model-error floor). The
+  generalised likelihood ratio of ``H_h`` with unknown amplitude ``A`` (the lost fraction,
+  ``A = 1`` for a full loss) is ``g = (s' V^-1 z)^2 / (s' V^-1 s)``: chi^2 with one degree of
+  freedom without a fault, whatever the window. A rotor is declared when ``g`` passes the
+  threshold derived from the false-alarm budget, ``A`` is plausible, the signature explains the
+  residual (goodness of fit), and every other rotor set is ``isolation`` behind (posterior odds).
+  ``level_windows`` add a test of the absolute angular residual (a fault that began during an
+  IMU dropout has no "change" left to see).
+
+* ESC telemetry, when given, is a second independent channel: a rotor turning well below its
+  predicted speed is *flagged*; a flag lowers the IMU threshold for that rotor set
+  (``confirm_false_alarm``), but the IMU residual must still agree: telemetry alone never
+  declares.
+
+Once declared the decision is latched until :meth:`RotorFailureDetector.reset`.
+
+Bad input (NaN/inf, wrong length, a sample not newer than the last) is rejected: the call
+returns False, :attr:`RotorFailureDetector.rejected` counts it by reason and a
+:class:`DetectorInputWarning` is issued. An IMU interval longer than ``max_gap`` periods (a
+dropout) restarts the residual windows (the detector re-arms after ``warmup``) instead of being
+read as a rotor failure.
+"""
+
+from dataclasses import dataclass, fields, replace
+import math
+import os
+import warnings
+
+import numpy as np
+from scipy import stats
+
+from .dynamics import QuadrotorModel
+from .fileio import ConfigError, Fields, load_yaml_mapping
+from .signals import FaultStatus
+
+SINGLE_HYPOTHESES = ((1,), (2,), (3,), (4,))
+PAIR_HYPOTHESES = ((1, 3), (2, 4))
+DECAY_MODES = ('instant', 'lag')
+LEVEL = 'level'
+_EPS_T = 1e-9          # [s] time tolerance
+_NO_ROTORS = (0.0, 0.0, 0.0, 0.0)
+_TINY = 1e-12
+
+
+class DetectionConfigError(ConfigError):
+    """A detector configuration is invalid; the message names the key and the value."""
+
+
+class DetectorInputWarning(UserWarning):
+    """An input sample was rejected (NaN/inf, wrong shape, out of order) or the IMU dropped."""
+
+
+@dataclass(frozen=True)
+class DetectionConfig:
+    """Detector settings (SI units); ``config/detection.yaml`` has every key with a comment."""
+
+    imu_rate: float = 1000.0                        # [Hz]
+    gyro_noise: float = 0.11                        # [rad/s] per sample
+    accel_noise: float = 0.5                        # [m/s^2] per sample
+    esc_noise: float = 2.0                          # [rad/s] per sample
+    false_alarm_rate: float = 1.0e-3                # [1/h]
+    isolation_error: float = 1.0e-6                 # [-]
+    confirm_false_alarm: float = 1.0e-6             # [-] per sample
+    confirm_isolation_error: float = 1.0e-3         # [-]
+    fit_probability: float = 1.0e-6                 # [-]
+    fit_allowance: float = 0.3                      # [-]
+    reference_window: float = 0.064                 # [s]
+    change_windows: tuple = (0.002, 0.003, 0.004, 0.006, 0.008, 0.011, 0.016, 0.022, 0.032)
+    level_windows: tuple = (0.02, 0.04)             # [s]
+    warmup: float = 0.1                             # [s]
+    max_gap: float = 2.5                            # [IMU periods]
+    angular_model_error: tuple = (2.0, 2.0, 4.0)    # [rad/s^2] p, q, r
+    momentum_model_error: float = 0.1               # [rad/s]
+    linear_model_error: tuple = (0.2, 0.2, 0.2)     # [m/s^2] x, y, z
+    level_angular_model_error: tuple = (5.0, 5.0, 8.0)   # [rad/s^2]
+    level_linear_model_error: tuple = (1.5, 1.5, 1.5)    # [m/s^2]
+    min_loss_fraction: float = 0.5                  # [-]
+    max_loss_fraction: float = 2.0                  # [-]
+    detect_pairs: bool = True
+    pair_prior: float = 1.0e-3                      # [-]
+    decay_modes: tuple = DECAY_MODES
+    esc_relative_tolerance: float = 0.1             # [-]
+    esc_samples: int = 2
+    esc_timeout: float = 0.1                        # [s]
+
+    def __post_init__(self):
+        _validate(self)
+
+    @property
+    def period(self):
+        """Return the nominal IMU period [s]."""
+        return 1.0 / self.imu_rate
+
+    def samples(self, duration):
+        """Return ``duration`` [s] as a whole number of IMU samples (at least 1)."""
+        return max(1, int(round(duration * self.imu_rate)))
+
+    def as_dict(self):
+        """Return the file keys and values."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    def with_overrides(self, **changes):
+        """Return a validated copy with some keys changed."""
+        return replace(self, **changes)
+
+
+_VECTOR3 = ('angular_model_error', 'linear_model_error', 'level_angular_model_error',
+            'level_linear_model_error')
+_PROBABILITIES = ('isolation_error', 'confirm_false_alarm', 'confirm_isolation_error',
+                  'fit_probability')
+
+
+def _validate(c):
+    """Check a :class:`DetectionConfig` (raise DetectionConfigError naming key and value)."""
+    f = Fields(c.as_dict(), 'detection', DetectionConfigError)
+    for key in ('imu_rate', 'gyro_noise', 'accel_noise', 'esc_noise', 'false_alarm_rate',
+                'reference_window', 'max_gap', 'max_loss_fraction', 'esc_timeout'):
+        f.real(key, positive=True)
+    for key in ('fit_allowance', 'warmup', 'momentum_model_error', 'min_loss_fraction',
+                'esc_relative_tolerance'):
+        f.real(key, nonnegative=True)
+    for key in _PROBABILITIES + ('pair_prior',):
+        p = f.real(key, positive=True)
+        if p >= 1.0:
+            f.fail(key, f'must be a probability in (0, 1), got {p!r}')
+    for key in _VECTOR3:
+        f.vector(key, 3, nonnegative=True)
+    for key in ('change_windows', 'level_windows'):
+        value = getattr(c, key)
+        if not isinstance(value, (list, tuple)) or not value:
+            f.fail(key, f'expected a non-empty list of durations [s], got {value!r}')
+        f.vector(key, len(value), positive=True)
+        n = [c.samples(w) for w in value]
+        if len(set(n)) != len(n):
+            f.fail(key, f'{list(value)!r} s give repeated sample counts {n} at '
+                        f'{c.imu_rate:g} Hz')
+        if any(abs(w * c.imu_rate - k) > 0.01 for w, k in zip(value, n)):
+            f.fail(key, f'{list(value)!r} s must be whole IMU periods (1/{c.imu_rate:g} s)')
+    if c.samples(c.reference_window) < 8:
+        f.fail('reference_window', f'{c.reference_window!r} s is fewer than 8 IMU samples: '
+                                   f'the baseline (offset + trend) needs more')
+    if max(c.samples(w) for w in c.level_windows) > c.samples(c.reference_window) \
+            + max(c.samples(w) for w in c.change_windows):
+        f.fail('level_windows', f'{list(c.level_windows)!r} s: longer than the buffer '
+                                f'(reference_window + the longest change window)')
+    if c.max_gap < 1.5:
+        f.fail('max_gap', f'must be >= 1.5 IMU periods (one lost sample is not a dropout), '
+                          f'got {c.max_gap!r}')
+    if c.min_loss_fraction >= c.max_loss_fraction:
+        f.fail('min_loss_fraction', f'{c.min_loss_fraction!r} must be below '
+                                    f'max_loss_fraction {c.max_loss_fraction!r}')
+    if not isinstance(c.detect_pairs, bool):
+        f.fail('detect_pairs', f'expected true or false, got {c.detect_pairs!r}')
+    modes = c.decay_modes
+    if not isinstance(modes, (list, tuple)) or not modes or len(set(modes)) != len(modes) \
+            or any(m not in DECAY_MODES for m in modes):
+        f.fail('decay_modes', f'expected a non-empty list of distinct entries of '
+                              f'{", ".join(DECAY_MODES)}, got {modes!r}')
+    if isinstance(c.esc_samples, bool) or not isinstance(c.esc_samples, int) \
+            or c.esc_samples < 1:
+        f.fail('esc_samples', f'expected an integer >= 1, got {c.esc_samples!r}')
+
+
+def detection_config_from_mapping(data, where='detection', base=None):
+    """Build a :class:`DetectionConfig` from a mapping; keys left out keep ``base``'s values.
+
+    Raises
+    ------
+    DetectionConfigError
+        On an unknown key, a wrong type, NaN/inf or a value out of range; the message names
+        ``where``, the key and the value.
+    """
+    base = base or DetectionConfig()
+    f = Fields(data, where, DetectionConfigError)
+    f.check_keys((), tuple(base.as_dict()))
+    values = {}
+    for key, value in data.items():
+        if key in _VECTOR3:
+            values[key] = f.vector(key, 3)
+        elif key in ('change_windows', 'level_windows'):
+            if not isinstance(value, (list, tuple)) or not value:
+                f.fail(key, f'expected a non-empty list of durations [s], got {value!r}')
+            values[key] = f.vector(key, len(value))
+        elif key == 'decay_modes':
+            values[key] = tuple(value) if isinstance(value, (list, tuple)) else value
+        elif key in ('detect_pairs', 'esc_samples'):
+            values[key] = value
+        else:
+            values[key] = f.real(key)
+    try:
+        return replace(base, **values)
+    except DetectionConfigError as exc:
+        raise DetectionConfigError(str(exc).replace('detection:', f'{where}:', 1)) from None
+
+
+def load_detection_config(path=None):
+    """Load and validate a detector file (default: the shipped ``config/detection.yaml``)."""
+    from .vehicle import _find_data_file
+    path = os.path.normpath(path or _find_data_file('config', 'detection.yaml'))
+    return detection_config_from_mapping(load_yaml_mapping(path, DetectionConfigError),
+                                         where=path)
+
+
+# -- thresholds -----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Thresholds:
+    """Decision thresholds derived from a :class:`DetectionConfig` (docs/detection.md).
+
+    detect, confirm : float
+        GLR thresholds ``h`` (chi^2_1 scale) of the IMU test alone and once ESC telemetry
+        flags the hypothesis: ``Q(sqrt(h)) = p`` with ``p`` the per-test false-alarm
+        probability (one-sided, ``A > 0``).
+    isolation, confirm_isolation : float
+        Required lead of the declared rotor set over every other one, ``2 ln((H-1) / p_iso)``:
+        the likelihood ratio that leaves a posterior of at most ``p_iso`` to the others.
+    fit : dict
+        Per mode of the fixed-shape rows (the level test), the chi^2 tail ``fit_probability``
+        of the residual the signature leaves over (dof = parameters - 1).
+    fit_dof : tuple
+        The same tail for the template tests, indexed by the degrees of freedom (channels - 1).
+    screen : float
+        Level of the fixed-shape chi^2 above which the template tests run (``detect / 2``).
+    esc_z : float
+        One-sided z-score of a rotor-speed deficit in ESC telemetry.
+    tests_per_sample : int
+        Number of (window, mode, hypothesis) tests behind the Bonferroni split.
+    false_alarm_per_sample : float
+        Budget per IMU sample, ``false_alarm_rate / (3600 imu_rate)``.
+    """
+
+    detect: float
+    confirm: float
+    isolation: float
+    confirm_isolation: float
+    fit: dict
+    fit_dof: tuple
+    screen: float
+    esc_z: float
+    tests_per_sample: int
+    false_alarm_per_sample: float
+
+
+def derive_thresholds(config, n_rows, n_hypotheses, params_per_mode):
+    """Return :class:`Thresholds` for ``n_rows`` test windows x ``n_hypotheses`` rotor sets.
+
+    Parameters
+    ----------
+    config : DetectionConfig
+    n_rows : int
+        Windows tested per IMU sample (all modes).
+    n_hypotheses : int
+        Rotor sets tested (4, or 6 with the opposing pairs).
+    params_per_mode : dict
+        Number of fitted fault parameters per mode (the chi^2 degrees of freedom of the full
+        residual).
+    """
+    p_sample = config.false_alarm_rate / 3600.0 / config.imu_rate
+    n_tests = n_rows * n_hypotheses
+    detect = float(stats.norm.isf(p_sample / n_tests)) ** 2
+    confirm = float(stats.norm.isf(config.confirm_false_alarm / n_rows)) ** 2
+    others = max(1, n_hypotheses - 1)
+    isolation = 2.0 * math.log(others / config.isolation_error)
+    confirm_isolation = 2.0 * math.log(others / config.confirm_isolation_error)
+    fit = {mode: float(stats.chi2.isf(config.fit_probability, max(1, k - 1)))
+           for mode, k in params_per_mode.items()}
+    fit_dof = tuple(float(stats.chi2.isf(config.fit_probability, max(1, k))) for k in range(8))
+    esc_z = float(stats.norm.isf(p_sample / 4.0))
+    return Thresholds(detect, confirm, isolation, confirm_isolation, fit, fit_dof,
+                      0.5 * detect, esc_z, n_tests, p_sample)
+
+
+# -- the fixed window estimators ------------------------------------------------------------------
+def fault_shapes(mode, t, motor_time_constant):
+    """Return the unit fault shapes of ``mode`` at times ``t`` [s] after the onset (t >= 0).
+
+    Returns
+    -------
+    angular : list of arrays
+        Shapes in the integrated angular residual ``D`` [rad/s per unit parameter]: instant:
+        the ramp ``t`` (a step of angular acceleration); lag: the lift loss
+        ``t - T/2 (1 - exp(-2t/T))`` and the rotor momentum ``1 - exp(-t/T)``.
+    linear : list of arrays
+        Shapes in the specific-force residual: instant ``1(t > 0)``; lag ``1 - exp(-2t/T)``.
+    """
+    t = np.asarray(t, dtype=float)
+    if mode == 'instant':
+        return [t.copy()], [(t > 0.0).astype(float)]
+    if mode == 'lag':
+        tm = motor_time_constant
+        return ([t - 0.5 * tm * (1.0 - np.exp(-2.0 * t / tm)), 1.0 - np.exp(-t / tm)],
+                [1.0 - np.exp(-2.0 * t / tm)])
+    raise ValueError(f'unknown decay mode {mode!r}')
+
+
+class TestBank:
+    """All test windows as fixed linear estimators over one residual buffer.
+
+    The buffer holds ``size`` samples (oldest first) of the integrated angular residual ``D``
+    and of the linear residual ``e``. Each *row* is one window of one mode: ``instant`` and
+    ``lag`` rows fit the mode's fault shapes (:func:`fault_shapes`) starting ``N`` samples
+    before the newest, together with an offset and a trend over the whole buffer (the
+    baseline); ``level`` rows fit an offset and a slope of ``D`` (the absolute angular
+    residual) and the mean of ``e`` over the newest ``M`` samples. A row's parameter vector
+    ``z`` (padded to :attr:`n_params`) is, per body axis, the one or two angular shape
+    amplitudes, then the three linear ones; :attr:`vinv` is the inverse of its covariance
+    (sensor noise through the estimator, plus the model-error floor), block diagonal by axis.
+
+    Parameters
+    ----------
+    config : DetectionConfig
+    motor_time_constant : float
+        T_m of the lag shapes [s].
+    """
+
+    def __init__(self, config, motor_time_constant):
+        dt = config.period
+        n_ref = config.samples(config.reference_window)
+        change = sorted(config.samples(w) for w in config.change_windows)
+        level = sorted(config.samples(w) for w in config.level_windows)
+        size = n_ref + change[-1]
+        self.size = size
+        j = np.arange(size, dtype=float)
+        trend = (j - 0.5 * (size - 1)) / size
+        ones = np.ones(size)
+        rows = []          # (mode, window, required, ang filters (k, B), ang cov, lin f, lin var)
+        for mode in config.decay_modes:
+            for n in change:
+                t = np.maximum(0.0, j - (size - 1 - n)) * dt
+                ang, lin = fault_shapes(mode, t, motor_time_constant)
+                fa, ca = _ls_rows(np.column_stack([ones, trend] + ang), len(ang))
+                fl, cl = _ls_rows(np.column_stack([ones, trend] + lin), 1)
+                rows.append((mode, n, size, fa, ca, fl[0], cl[0, 0]))
+        for m in level:
+            sel = j >= size - m
+            x = np.column_stack([np.ones(m), (j[sel] - (size - 1)) * dt])
+            f, c = _ls_rows(x, 1)
+            fa = np.zeros((1, size))
+            fa[0, sel] = f[0]
+            fl = np.zeros(size)
+            fl[sel] = 1.0 / m
+            rows.append((LEVEL, m, m, fa, c, fl, 1.0 / m))
+        self.n_rows = len(rows)
+        self.modes = tuple(r[0] for r in rows)
+        self.windows = np.array([r[1] for r in rows])
+        self.required = np.array([r[2] for r in rows])
+        self.mode_names = tuple(dict.fromkeys(self.modes))
+        self.mode_index = np.array([self.mode_names.index(m) for m in self.modes])
+        self.k_ang = {m: (2 if m == 'lag' else 1) for m in self.mode_names}
+        self.n_params = max(3 * k + 3 for k in self.k_ang.values())
+        # Whitened estimators: with V^-1 = L L' (Cholesky, per axis block), w = L' z has unit
+        # covariance, so chi^2 = |w|^2 and each w entry is one FIR filter on one channel
+        # (D_p, D_q, D_r, e_x, e_y, e_z) of the buffer. Two metrics: ``chol`` with the
+        # model-error floors (detection: thresholds hold despite model error) and
+        # ``chol_noise`` with the sensor noise alone (isolation: there g is the exact
+        # likelihood ratio of the template in data space, comparable across modes).
+        p_max = self.n_params
+        raw = np.zeros((self.n_rows, p_max, size))
+        channel = np.zeros((self.n_rows, p_max), dtype=int)
+        chol = np.zeros((self.n_rows, p_max, p_max))
+        chol_noise = np.zeros((self.n_rows, p_max, p_max))
+        for r, (mode, _, _, fa, ca, fl, cl) in enumerate(rows):
+            k = fa.shape[0]
+            if mode == LEVEL:
+                floors_ang = [[a] for a in config.level_angular_model_error]
+                floors_lin = config.level_linear_model_error
+            else:
+                floors_ang = [[a] + [config.momentum_model_error] * (k - 1)
+                              for a in config.angular_model_error]
+                floors_lin = config.linear_model_error
+            for axis in range(3):
+                sl = slice(axis * k, (axis + 1) * k)
+                raw[r, sl] = fa
+                channel[r, sl] = axis
+                v = config.gyro_noise ** 2 * ca
+                chol_noise[r, sl, sl] = np.linalg.cholesky(np.linalg.inv(v))
+                v = v + np.diag(np.square(floors_ang[axis]))
+                chol[r, sl, sl] = np.linalg.cholesky(np.linalg.inv(v))
+                q = 3 * k + axis
+                raw[r, q] = fl
+                channel[r, q] = 3 + axis
+                chol_noise[r, q, q] = 1.0 / (config.accel_noise * math.sqrt(cl))
+                chol[r, q, q] = 1.0 / math.sqrt(config.accel_noise ** 2 * cl
+                                                + floors_lin[axis] ** 2)
+        if LEVEL in self.modes:            # the absolute residual is all model error: floors
+            lv = np.array(self.modes) == LEVEL
+            chol_noise[lv] = chol[lv]
+        self.chol = chol
+        self.chol_noise = chol_noise
+        self.raw = raw.reshape(self.n_rows * p_max, size)
+        self.white = np.einsum('rpq,rpb->rqb', chol, raw).reshape(self.n_rows * p_max, size)
+        self.white_index = np.arange(self.n_rows * p_max) * 6 + channel.ravel()
+        self.params_per_mode = {m: 3 * k + 3 for m, k in self.k_ang.items()}
+
+    def whitened(self, buf):
+        """Return (w (rows, n_params), chi^2 (rows,)) of the buffer (size, 6): [D, e].
+
+        ``w = L' z`` in the floored metric; ``chi^2 = z' V^-1 z`` is an upper bound of every
+        hypothesis's GLR on that row.
+        """
+        w = (self.white @ buf).ravel()[self.white_index].reshape(self.n_rows, self.n_params)
+        return w, np.einsum('rp,rp->r', w, w)
+
+    def parameters(self, buf):
+        """Return the fitted fault parameters z (rows, n_params) of the buffer (size, 6)."""
+        return (self.raw @ buf).ravel()[self.white_index].reshape(self.n_rows, self.n_params)
+
+    def signatures(self, lift_ang, mom_ang, lin):
+        """Return the signatures (rows, H, n_params) in each row's parameter layout.
+
+        ``lift_ang`` [rad/s^2], ``mom_ang`` [rad/s] and ``lin`` [m/s^2] are (H, 3).
+        """
+        n_h = lift_ang.shape[0]
+        per_mode = []
+        for m in self.mode_names:
+            if self.k_ang[m] == 1:
+                ang = lift_ang
+            else:
+                ang = np.stack([lift_ang, mom_ang], axis=2).reshape(n_h, -1)
+            sig = np.concatenate([ang, lin], axis=1)
+            per_mode.append(np.pad(sig, ((0, 0), (0, self.n_params - sig.shape[1]))))
+        return np.stack(per_mode)[self.mode_index]
+
+    def glr(self, z, sig):
+        """Return the hypothesis tests of parameters ``z`` (rows, n_params), signatures ``sig``.
+
+        Returns (g, A, fit, g_noise), each (rows, H): the GLR
+        ``g = (s' V^-1 z)^2 / (s' V^-1 s)`` (0 unless ``A = s' V^-1 z / s' V^-1 s > 0``) and
+        the chi^2 it leaves unexplained, in the floored metric, and the GLR in the sensor-noise
+        metric (for isolation).
+        """
+        out = []
+        for chol in (self.chol, self.chol_noise):
+            w = np.einsum('rpq,rp->rq', chol, z)
+            sw = np.einsum('rpq,rhp->rhq', chol, sig)        # L' s
+            num = np.einsum('rq,rhq->rh', w, sw)
+            den = np.einsum('rhq,rhq->rh', sw, sw)
+            ok = den > _TINY
+            safe = np.where(ok, den, 1.0)
+            amp = np.where(ok, num / safe, 0.0)
+            g = np.where(ok & (amp > 0.0), num * num / safe, 0.0)
+            out.append((g, amp, np.einsum('rp,rp->r', w, w)[:, None] - g))
+        (g, amp, fit), (g_noise, _, _) = out
+        return g, amp, fit, g_noise
+
+
+class TemplateBank:
+    """Exact fault templates for the change windows, built from the prediction history.
+
+    Under "rotor set h lost with spin-down ``mode`` just before the newest ``N`` samples" the
+    residual is the predicted contribution of those rotors that did not happen, less what the
+    spinning-down rotor still gives, per sample and axis (body FLU):
+
+    * integrated angular residual, instant: ``-(C(b) - C(o)) + (M(b) - M(o))``; lag:
+      ``-(C(b) - C(o)) + c(o) T/2 (1 - e2) + (M(b) - M(o) e1)``
+    * specific force residual, instant: ``-L(b)``; lag: ``-(L(b) - L(o) e2)``
+
+    with ``c`` the rotors' predicted angular acceleration, ``C`` its time integral, ``L`` their
+    specific force, ``M = J w`` the body-rate change their momentum stands for, ``o`` the last
+    sample before the onset, ``e1 = exp(-t/T)``, ``e2 = exp(-2t/T)`` (speed and thrust of a
+    rotor coasting down with the motor time constant T). The template follows the commands the
+    dead rotor keeps receiving (a controller fighting the failure), which a fixed shape cannot.
+
+    Each channel's template ``T`` gives, after the buffer's baseline (offset + trend) is
+    projected out (``P``), an amplitude estimate ``a = T'P y / T'P T`` with variance
+    ``sigma^2 / T'P T`` plus the model-error floor: an unknown acceleration step (std ``f``)
+    or rate step from the onset, ``f^2 (T'P r / T'P T)^2`` with ``r`` that unit ramp/step.
+    The channels' estimates combine into the GLR of a common amplitude ``A`` (the lost
+    fraction) and a chi^2 of their disagreement (goodness of fit).
+
+    Parameters
+    ----------
+    config : DetectionConfig
+    motor_time_constant : float
+        T [s].
+    size : int
+        Buffer length B [samples].
+    """
+
+    FIELDS = 12      # per rotor and sample: C (3), c (3), L (3), M (3)
+
+    def __init__(self, config, motor_time_constant, size):
+        dt = config.period
+        windows = np.array(sorted(config.samples(w) for w in config.change_windows))
+        n_max = int(windows[-1])
+        self.windows, self.n_max, self.size = windows, n_max, size
+        self.modes = tuple(m for m in config.decay_modes)
+        j = np.arange(size, dtype=float)
+        x0 = np.column_stack([np.ones(size), (j - 0.5 * (size - 1)) / size])
+        self.gram_inv = np.linalg.inv(x0.T @ x0)              # (2, 2)
+        self.x0 = x0
+        self.x0_tail = x0[size - n_max:]                      # rows of the newest n_max
+        jj = np.arange(1, n_max + 1)                          # hist rows 1..n_max
+        first = (n_max - windows)[:, None]                    # hist row of the onset sample o
+        self.mask = (jj[None, :] > first).astype(float)       # (n, n_max)
+        t = np.maximum(0.0, jj[None, :] - first) * dt
+        tm = motor_time_constant
+        self.e1 = np.exp(-t / tm) * self.mask
+        self.e2 = np.exp(-2.0 * t / tm) * self.mask
+        self.lift_lag = 0.5 * tm * (1.0 - self.e2) * self.mask
+        self.base_row = n_max - windows                       # (n,)
+        # projected unit ramp and step of each window (for the floors), newest n_max rows
+        tt = np.maximum(0.0, j[None, :] - (size - 1 - windows[:, None])) * dt   # (n, B)
+        step = (tt > 0.0).astype(float)
+        self.ramp_p = self._project(tt)[:, size - n_max:]
+        self.step_p = self._project(step)[:, size - n_max:]
+        g2, a2 = config.gyro_noise ** 2, config.accel_noise ** 2
+        self.noise_var = np.array([g2, g2, g2, a2, a2, a2])
+        self.floor_ramp = np.array(list(config.angular_model_error) + [0.0, 0.0, 0.0])
+        self.floor_step = np.array([config.momentum_model_error] * 3
+                                   + list(config.linear_model_error))
+
+    def _project(self, rows):
+        """Return ``rows`` (k, B) with the baseline (offset + trend) projected out."""
+        return rows - (rows @ self.x0) @ self.gram_inv @ self.x0.T
+
+    def templates(self, hist, hyp):
+        """Return the templates (modes, windows, n_max, H, 6) from the history.
+
+        ``hist`` is (n_max + 1, 4, FIELDS), oldest first (row 0 = the sample before the
+        longest window); ``hyp`` (H, 4) selects the rotors of each hypothesis.
+        """
+        hh = np.einsum('hi,tif->thf', hyp, hist)              # (n_max + 1, H, 12)
+        base = hh[self.base_row]                              # (n, H, 12)
+        seg = hh[1:]                                          # (n_max, H, 12)
+        mask = self.mask[:, :, None, None]
+        d_c = seg[None, :, :, 0:3] - base[:, None, :, 0:3]
+        out = []
+        for mode in self.modes:
+            if mode == 'instant':
+                ang = -d_c + (seg[None, :, :, 9:12] - base[:, None, :, 9:12])
+                lin = -seg[None, :, :, 6:9] * mask
+            else:
+                ang = (-d_c + base[:, None, :, 3:6] * self.lift_lag[:, :, None, None]
+                       + seg[None, :, :, 9:12]
+                       - base[:, None, :, 9:12] * self.e1[:, :, None, None])
+                lin = -(seg[None, :, :, 6:9]
+                        - base[:, None, :, 6:9] * self.e2[:, :, None, None]) * mask
+            out.append(np.concatenate([ang * mask, lin], axis=3))
+        return np.stack(out)
+
+    def glr(self, buf, tmpl):
+        """Return (g, A, fit, dof, g_noise), each (modes, windows, H), for buffer (B, 6).
+
+        ``g`` and ``A`` combine the channels' amplitude estimates with the floored variances;
+        ``fit`` is their disagreement (chi^2 with ``dof`` degrees of freedom); ``g_noise`` is
+        the data-space likelihood ratio with the sensor noise alone (for isolation).
+        """
+        tail = buf[self.size - self.n_max:]
+        py = tail - self.x0_tail @ (self.gram_inv @ (self.x0.T @ buf))   # (n_max, 6)
+        u = np.einsum('mnjhc,jc->mnhc', tmpl, py)
+        q = np.einsum('jk,mnjhc->mnkhc', self.x0_tail, tmpl)
+        energy = np.einsum('mnjhc,mnjhc->mnhc', tmpl, tmpl) \
+            - np.einsum('mnkhc,kl,mnlhc->mnhc', q, self.gram_inv, q)
+        pr = np.einsum('mnjhc,nj->mnhc', tmpl, self.ramp_p)
+        ps = np.einsum('mnjhc,nj->mnhc', tmpl, self.step_p)
+        info = energy / self.noise_var                       # per unit amplitude^2
+        active = info > 1.0
+        safe = np.where(energy > _TINY, energy, 1.0)
+        var = self.noise_var / safe + (self.floor_ramp * pr / safe) ** 2 \
+            + (self.floor_step * ps / safe) ** 2
+        weight = np.where(energy > _TINY, 1.0 / var, 0.0)
+        est = u / safe
+        wsum = weight.sum(axis=3)
+        wa = (weight * est).sum(axis=3)
+        ok = wsum > _TINY
+        amp = np.where(ok, wa / np.where(ok, wsum, 1.0), 0.0)
+        g = np.where(ok & (amp > 0.0), wa * amp, 0.0)
+        fit = (weight * (est - amp[..., None]) ** 2).sum(axis=3)
+        dof = np.maximum(active.sum(axis=3) - 1, 1)
+        un = (u / self.noise_var).sum(axis=3)
+        en = info.sum(axis=3)
+        g_noise = np.where((un > 0.0) & (en > _TINY), un * un / np.where(en > _TINY, en, 1.0),
+                           0.0)
+        return g, amp, fit, dof, g_noise
+
+
+def _ls_rows(x, n_fault):
+    """Return (filters (n_fault, B), covariance (n_fault, n_fault)) of x's last columns."""
+    xtx_inv = np.linalg.inv(x.T @ x)
+    return (xtx_inv @ x.T)[-n_fault:], xtx_inv[-n_fault:, -n_fault:]
+
+
+# -- the motor model ------------------------------------------------------------------------------
+class _MotorModel:
+    """Predicted rotor speeds from the commands: first-order lag with the slew-rate limit.
+
+    The exact solution of the simulator's motor ODE for a held command (a ramp at the slew
+    limit, then the exponential); commands are clipped like the motors clip them
+    (``[0, max_rotor_speed]`` in each rotor's spin direction).
+    """
+
+    def __init__(self, vehicle):
+        self.tau = vehicle.motor_time_constant
+        self.amax = vehicle.max_rotor_acceleration
+        self.wmax = vehicle.max_rotor_speed
+        self.spin = tuple(float(s) for s in vehicle.spin)
+        self.t = None
+        self.w = None
+        self.cmd = None
+        self.pending = []
+
+    def limit(self, cmd):
+        """Return the command the motors would follow (clipped, NaN-free by the caller)."""
+        out = []
+        for c, s in zip(cmd, self.spin):
+            c = float(c) * s
+            out.append(0.0 if not c > 0.0 else s * min(c, self.wmax))
+        return out
+
+    def command(self, t, cmd, w0=None):
+        """Take a command valid from time ``t`` [s]; return False if it came late.
+
+        The first command starts the model at ``w0`` (measured speeds) or at the command.
+        """
+        cmd = self.limit(cmd)
+        if self.t is None:
+            self.t, self.cmd = t, cmd
+            self.w = list(w0) if w0 is not None else list(cmd)
+            return True
+        if t <= self.t + _EPS_T:
+            self.cmd = cmd
+            return t >= self.t - _EPS_T
+        self.pending.append((t, cmd))
+        return True
+
+    def advance(self, t):
+        """Propagate the predicted speeds to time ``t`` [s] through the pending commands."""
+        while self.pending and self.pending[0][0] <= t + _EPS_T:
+            tc, cmd = self.pending.pop(0)
+            self._propagate(tc - self.t)
+            self.t, self.cmd = tc, cmd
+        self._propagate(t - self.t)
+        self.t = t
+
+    def _propagate(self, h):
+        if h <= 0.0:
+            return
+        tau, a = self.tau, self.amax
+        w = self.w
+        for i, c in enumerate(self.cmd):
+            d = c - w[i]
+            step = h
+            if abs(d) > a * tau:                    # slew-rate limited part
+                t1 = (abs(d) - a * tau) / a
+                if step <= t1:
+                    w[i] += math.copysign(a * step, d)
+                    continue
+                w[i] += math.copysign(a * t1, d)
+                step -= t1
+                d = c - w[i]
+            w[i] = c - d * math.exp(-step / tau)
+
+    def speeds_at(self, t):
+        """Return the predicted speeds at ``t`` >= the model time without moving the model."""
+        if self.t is None:
+            return None
+        saved = (self.t, list(self.w), self.cmd, list(self.pending))
+        self.advance(max(t, self.t))
+        out = list(self.w)
+        self.t, self.w, self.cmd, self.pending = saved
+        return out
+
+
+# -- the detector ---------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Decision:
+    """A latched failure declaration.
+
+    rotors : tuple of 1-based rotors; t : decision time [s]; onset : estimated failure time
+    (start of the deciding window) [s]; mode : the spin-down shape that fitted best
+    ('instant', 'lag' or 'level'); window : its length [s]; statistic : its GLR g; margin :
+    g minus the best other rotor set's g; loss_fraction : estimated A; confidence : posterior
+    in [0, 1]; channel : 'imu' or 'imu+esc' (ESC flag lowered the threshold); esc_agrees :
+    True/False when telemetry was present at the decision, None without.
+    """
+
+    rotors: tuple
+    t: float
+    onset: float
+    mode: str
+    window: float
+    statistic: float
+    margin: float
+    loss_fraction: float
+    confidence: float
+    channel: str
+    esc_agrees: object = None
+
+
+class RotorFailureDetector:
+    """Model-based detector and isolator of lost rotors (see the module docstring).
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    config : DetectionConfig, mapping or path, optional
+        Default: the shipped ``config/detection.yaml``.
+    screen : bool
+        Skip the hypothesis tests of a sample whose signature-free bound ``chi^2 = z' V^-1 z``
+        (>= every hypothesis's g) is below the threshold: the same decisions, 4x cheaper.
+        False evaluates every g (for diagnostics: :attr:`peak_statistic` is then the largest
+        g, not a bound).
+
+    Feed it, in time order: :meth:`update_imu` for every IMU sample, :meth:`update_command`
+    whenever the rotor command changes (stamped with the time from which it holds; give it
+    before the IMU samples after that time), and :meth:`update_telemetry` with ESC telemetry
+    if there is any. :meth:`status` returns the :class:`FaultStatus`; :attr:`decision` the
+    details of a declaration.
+    """
+
+    def __init__(self, vehicle, config=None, screen=True):
+        self.screen = bool(screen)
+        if config is None:
+            config = load_detection_config()
+        elif isinstance(config, dict):
+            config = detection_config_from_mapping(config)
+        elif not isinstance(config, DetectionConfig):
+            config = load_detection_config(config)
+        self.vehicle = vehicle
+        self.config = config
+        self.model = QuadrotorModel(vehicle)
+        inv = np.linalg.inv(self.model.inertia_total_b)
+        axes = vehicle.rotor_inertia_zz * np.asarray(vehicle.thrust_axis_b)     # (4, 3)
+        self._jrot = inv @ axes.T                      # (3, 4): body-rate change per rad/s
+        self._axes = np.asarray(vehicle.thrust_axis_b)
+        self._jrot_t = tuple(tuple(float(c) for c in row) for row in self._jrot)
+        self._mass = vehicle.mass
+        self.hypotheses = SINGLE_HYPOTHESES + (PAIR_HYPOTHESES if config.detect_pairs else ())
+        self._hmat = np.array([[1.0 if (i + 1) in h else 0.0 for i in range(4)]
+                               for h in self.hypotheses])               # (H, 4)
+        sets = [set(h) for h in self.hypotheses]
+        self._rivals = np.array([[j != i and not sets[j] >= sets[i] for j in range(len(sets))]
+                                 for i in range(len(sets))])
+        # prior odds of rotor set j against the declared i (confidence): a superset pair is
+        # pair_prior as likely, every other set equally likely
+        self._prior_odds = np.array([[0.0 if j == i else (config.pair_prior if not self._rivals[
+            i, j] else 1.0) for j in range(len(sets))] for i in range(len(sets))])
+        self.bank = TestBank(config, vehicle.motor_time_constant)
+        self.buffer_size = self.bank.size
+        self.thresholds = derive_thresholds(config, self.bank.n_rows, len(self.hypotheses),
+                                            self.bank.params_per_mode)
+        self.templates = TemplateBank(config, vehicle.motor_time_constant, self.bank.size)
+        self._level_rows = np.array([m == LEVEL for m in self.bank.modes])
+        self._fit_level = self.thresholds.fit[LEVEL] if LEVEL in self.thresholds.fit else 0.0
+        self._fit_dof = np.array(self.thresholds.fit_dof)
+        self._inertia_inv = tuple(tuple(float(c) for c in row) for row in inv)
+        self._ip_axes = tuple(tuple(vehicle.rotor_inertia_zz * float(c) for c in a)
+                              for a in vehicle.thrust_axis_b)
+        self._hist_len = self.templates.n_max + 1
+        self.reset()
+
+    # -- state --------------------------------------------------------------------------------
+    def reset(self):
+        """Forget everything (decision, residuals, motor model, counters): a ground test."""
+        b = self.buffer_size
+        self._motor = _MotorModel(self.vehicle)
+        self._buf = np.zeros((2 * b, 6))     # residuals [D (3), e (3)], written twice
+        n = self._hist_len
+        self._hist = np.zeros((2 * n, 4, TemplateBank.FIELDS))   # per-rotor prediction
+        self._hpos = 0
+        self._contrib = None                 # this sample's per-rotor (C, c, L, M)
+        self._pos = 0
+        self._fill = 0
+        self._d = np.zeros(3)
+        self._prev = None              # (t, gyro list, b (3,), w list) of the last IMU sample
+        self._last_e = None
+        self._t_imu = None
+        self._armed_at = None
+        self._sig_cache = None
+        self._esc_count = [0, 0, 0, 0]
+        self._esc_since = None
+        self._esc_flag = ()
+        self._esc_seen = False
+        self._t_esc = None
+        self._t_cmd = None
+        self._w_measured = None
+        self.decision = None
+        self.max_statistic = 0.0       # largest g (or its chi^2 bound) of the last sample
+        self.peak_statistic = 0.0      # largest max_statistic since the reset
+        self.rejected = {'nonfinite': 0, 'shape': 0, 'out_of_order': 0, 'late_command': 0}
+        self.gaps = 0                  # IMU dropouts (intervals > max_gap periods)
+        self.filled_samples = 0        # samples interpolated across single lost samples
+        self.esc_disagreements = 0     # ESC flags the IMU did not confirm within esc_timeout
+        self.samples = 0               # accepted IMU samples
+
+    @property
+    def armed(self):
+        """Return True when the tests run (commands known, warm-up after start/gap over)."""
+        return (self._armed_at is not None and self._t_imu is not None
+                and self._t_imu >= self._armed_at - _EPS_T)
+
+    @property
+    def esc_flagged(self):
+        """Return the rotors ESC telemetry currently flags as too slow (tuple, 1-based)."""
+        return self._esc_flag
+
+    def status(self):
+        """Return the current :class:`FaultStatus` (confidence in the reported state)."""
+        t = self._t_imu if self._t_imu is not None else 0.0
+        d = self.decision
+        if d is not None:
+            return FaultStatus(t, d.rotors, d.confidence, d.t)
+        if not self.armed:
+            return FaultStatus(t, (), 0.0, None)
+        # P(no fault) with prior odds that put the detection threshold at 50 %
+        x = 0.5 * (self.max_statistic - self.thresholds.detect)
+        return FaultStatus(t, (), 1.0 / (1.0 + math.exp(min(50.0, x))), None)
+
+    def signatures_at(self, omega_b, rotor_speeds):
+        """Return each hypothesis's loss signature at a state (docs/detection.md table).
+
+        Parameters
+        ----------
+        omega_b : sequence of 3 floats
+            Body rates [rad/s; body FLU].
+        rotor_speeds : sequence of 4 floats
+            Signed rotor speeds [rad/s].
+
+        Returns
+        -------
+        dict
+            Rotor set -> dict with ``angular_acceleration`` (the change of the predicted body
+            angular acceleration when the rotors make nothing) [rad/s^2; body FLU],
+            ``momentum`` (the body-rate change their angular momentum stands for, handed over
+            in a spin-down) [rad/s] and ``specific_force`` [m/s^2; body FLU].
+        """
+        rows = np.array(self._contributions(list(map(float, omega_b)),
+                                            list(map(float, rotor_speeds))))
+        out = {}
+        for h, sel in zip(self.hypotheses, self._hmat):
+            tot = sel @ rows
+            out[h] = dict(angular_acceleration=-tot[3:6], momentum=tot[9:12],
+                          specific_force=-tot[6:9])
+        return out
+
+    # -- inputs -------------------------------------------------------------------------------
+    def update(self, imu=None, command=None, telemetry=None):
+        """Feed any of an IMU sample, a command and telemetry (in that order); return status."""
+        if imu is not None:
+            self.update_imu(imu)
+        if telemetry is not None:
+            self.update_telemetry(telemetry)
+        if command is not None:
+            self.update_command(command)
+        return self.status()
+
+    def update_command(self, rotor_speeds):
+        """Take the commanded signed rotor speeds (RotorSpeeds) valid from ``rotor_speeds.t``.
+
+        Returns False (and warns) if the sample is rejected; a command older than the motor
+        model's time is applied from now and counted as ``late_command``.
+        """
+        t, speeds = self._check('command', rotor_speeds, 'speeds', 4)
+        if speeds is None:
+            return False
+        if self._t_cmd is not None and t < self._t_cmd - _EPS_T:
+            return self._reject('out_of_order', f'command at t = {t!r} s is older than the '
+                                                f'last one ({self._t_cmd!r} s)')
+        self._t_cmd = t
+        if not self._motor.command(t, speeds, self._w_measured):
+            self.rejected['late_command'] += 1
+        if self._armed_at is None:
+            self._armed_at = t + self.config.warmup
+        return True
+
+    def update_telemetry(self, rotor_speeds):
+        """Take measured signed rotor speeds (ESC telemetry, RotorSpeeds); return accepted."""
+        t, speeds = self._check('telemetry', rotor_speeds, 'speeds', 4)
+        if speeds is None:
+            return False
+        if self._t_esc is not None and t <= self._t_esc + _EPS_T:
+            return self._reject('out_of_order', f'telemetry at t = {t!r} s is not newer than '
+                                                f'the last one ({self._t_esc!r} s)')
+        self._t_esc = t
+        self._esc_seen = True
+        if self._motor.t is None:
+            self._w_measured = speeds          # starts the motor model at the first command
+        if self.decision is not None:
+            return True
+        pred = self._motor.speeds_at(t) if self._motor.t is not None and t >= self._motor.t \
+            else (list(self._motor.w) if self._motor.w is not None else None)
+        if pred is None:
+            return True
+        c = self.config
+        floor = self.thresholds.esc_z * c.esc_noise
+        flagged = []
+        for i in range(4):
+            s = self._motor.spin[i]
+            deficit = s * (pred[i] - speeds[i])        # > 0: slower than predicted
+            if deficit > max(floor, c.esc_relative_tolerance * abs(pred[i])):
+                self._esc_count[i] += 1
+            else:
+                self._esc_count[i] = 0
+            if self._esc_count[i] >= c.esc_samples:
+                flagged.append(i + 1)
+        flagged = tuple(flagged)
+        if flagged and not self._esc_flag:
+            self._esc_since = t
+        if not flagged:
+            self._esc_since = None
+        elif self._esc_since is not None and t - self._esc_since > c.esc_timeout:
+            self.esc_disagreements += 1
+            warnings.warn(DetectorInputWarning(
+                f'ESC telemetry flags rotor(s) {list(flagged)} since t = {self._esc_since:.4f} '
+                f's but the IMU residual does not confirm a loss: telemetry fault?'),
+                stacklevel=2)
+            self._esc_since = None                     # warn once per timeout
+        self._esc_flag = flagged
+        return True
+
+    def update_imu(self, sample):
+        """Process one IMU sample (ImuSample); return False (and warn) if it is rejected."""
+        t, gyro = self._check('IMU', sample, 'gyro_b', 3)
+        if gyro is None:
+            return False
+        accel = self._vector(getattr(sample, 'accel_b', None), 3)
+        if accel is None:
+            reason = 'shape' if self._vector(getattr(sample, 'accel_b', None), 3, False) \
+                is None else 'nonfinite'
+            return self._reject(reason, f'IMU sample at t = {t!r} s: accel_b must be 3 finite '
+                                        f'numbers, got {getattr(sample, "accel_b", None)!r}')
+        if self._t_imu is not None and t <= self._t_imu + _EPS_T:
+            return self._reject('out_of_order', f'IMU sample at t = {t!r} s is not newer than '
+                                                f'the last one ({self._t_imu!r} s)')
+        self.samples += 1
+        prev_t = self._t_imu
+        self._t_imu = t
+        motor = self._motor
+        if motor.t is None:                    # no command yet: nothing to predict
+            self._prev = None
+            return True
+        w_old = list(motor.w)
+        motor.advance(t)
+        contrib = self._contributions(gyro, motor.w)
+        # the model's angular acceleration without rotor reaction: rigid body + every rotor's
+        # share (eq. (rot_motion) is additive over the rotors)
+        b = self.model.angular_acceleration(gyro, _NO_ROTORS)[0]
+        b = [b[k] + contrib[0][3 + k] + contrib[1][3 + k] + contrib[2][3 + k]
+             + contrib[3][3 + k] for k in range(3)]
+        e = list(accel)
+        for row in contrib:                                    # minus sum f_i a_i / m
+            e[0] -= row[6]
+            e[1] -= row[7]
+            e[2] -= row[8]
+        periods = (t - prev_t) / self.config.period if prev_t is not None else math.inf
+        if self._prev is None or periods > self.config.max_gap:
+            if self._prev is not None:
+                self.gaps += 1
+                warnings.warn(DetectorInputWarning(
+                    f'IMU dropout: {t - prev_t:.4f} s without samples before t = {t:.4f} s; '
+                    f'residual windows restarted, tests re-arm after {self.config.warmup} s'),
+                    stacklevel=2)
+            self._restart(t)
+        else:
+            dw = [a - c for a, c in zip(motor.w, w_old)]
+            dt = t - prev_t
+            pb = self._prev[2]
+            pg = self._prev[1]
+            d_new = self._d + [gyro[k] - pg[k] - 0.5 * (pb[k] + b[k]) * dt
+                               + sum(j * x for j, x in zip(self._jrot_t[k], dw))
+                               for k in range(3)]
+            for row, old in zip(contrib, self._contrib):      # C = integral of c (trapezoid)
+                for k in range(3):
+                    row[k] = old[k] + 0.5 * (old[3 + k] + row[3 + k]) * dt
+            extra = int(round(periods)) - 1            # lost samples inside the interval
+            for m in range(1, extra + 1):
+                frac = m / (extra + 1.0)
+                self._push(self._d + frac * (d_new - self._d),
+                           [self._last_e[k] + frac * (e[k] - self._last_e[k]) for k in range(3)],
+                           [[a + frac * (c - a) for a, c in zip(ro, rn)]
+                            for ro, rn in zip(self._contrib, contrib)])
+                self.filled_samples += 1
+            self._d = d_new
+        self._push(self._d, e, contrib)
+        self._last_e = e
+        self._contrib = contrib
+        self._prev = (t, gyro, b, list(motor.w))
+        if self.decision is None and self.armed:
+            self._evaluate(t)
+        return True
+
+    # -- internals ----------------------------------------------------------------------------
+    def _restart(self, t):
+        """Empty the residual windows (start, dropout) and re-arm after the warm-up."""
+        self._fill = 0
+        self._d = np.zeros(3)
+        self._armed_at = max(self._armed_at if self._armed_at is not None else t,
+                             t + self.config.warmup)
+        self.max_statistic = 0.0
+
+    def _push(self, d, e, contrib):
+        """Append one sample; ``_buf[_pos:_pos + B]`` is then the window, oldest first."""
+        b, p = self.buffer_size, self._pos
+        row = self._buf[p]
+        row[0:3] = d
+        row[3:6] = e
+        self._buf[p + b] = row
+        self._pos = (p + 1) % b
+        n, q = self._hist_len, self._hpos
+        self._hist[q] = contrib
+        self._hist[q + n] = self._hist[q]
+        self._hpos = (q + 1) % n
+        self._fill += 1
+
+    def _contributions(self, gyro, w):
+        """Return each rotor's predicted part: [C (0), c, L, M] (4 lists of 12 floats).
+
+        ``c = I^-1 (tau_i - omega x I_p w_i a_i)`` [rad/s^2] (rotor i's share of the model's
+        angular acceleration: its wrench, eqs. (prop_f), (prop_tau) and reaction moment, and its
+        gyroscopic term), ``L = f_i a_i / m`` [m/s^2] (its specific force), ``M = J_i w_i``
+        [rad/s] (its momentum as body rate). The integral ``C`` is filled in by the caller.
+        """
+        p, q, r = gyro
+        (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = self._inertia_inv
+        rotors = self.model.rotors
+        out = []
+        for i in range(4):
+            wi = w[i]
+            jx, jy, jz = self._jrot_t[0][i], self._jrot_t[1][i], self._jrot_t[2][i]
+            if wi == 0.0:
+                out.append([0.0] * 12)
+                continue
+            speeds = [0.0, 0.0, 0.0, 0.0]
+            speeds[i] = wi
+            force, torque, _ = rotors.wrench(speeds, gyro)
+            hx, hy, hz = (c * wi for c in self._ip_axes[i])
+            mx = torque[0] - (q * hz - r * hy)
+            my = torque[1] - (r * hx - p * hz)
+            mz = torque[2] - (p * hy - q * hx)
+            m = self._mass
+            out.append([0.0, 0.0, 0.0,
+                        j00 * mx + j01 * my + j02 * mz,
+                        j10 * mx + j11 * my + j12 * mz,
+                        j20 * mx + j21 * my + j22 * mz,
+                        force[0] / m, force[1] / m, force[2] / m,
+                        jx * wi, jy * wi, jz * wi])
+        return out
+
+    def _evaluate(self, t):
+        """Run every ready test window; latch a decision if one passes."""
+        bank, th, c = self.bank, self.thresholds, self.config
+        p = self._pos
+        buf = self._buf[p:p + bank.size]
+        _, chi = bank.whitened(buf)
+        full = self._fill >= bank.size
+        if not full:
+            chi = np.where(bank.required <= self._fill, chi, 0.0)
+        esc_h = self._esc_hypothesis()
+        floor = th.confirm if esc_h is not None else th.detect
+        top = float(chi.max())
+        if top < 0.5 * floor and self.screen:   # nothing near a decision: skip the tests
+            self.max_statistic = top
+            self.peak_statistic = max(self.peak_statistic, top)
+            return
+        n = self._hist_len
+        hist = self._hist[self._hpos:self._hpos + n]
+        cur = hist[-1]                                           # (4, 12) now
+        hyp = self._hmat
+        # level rows: fixed shapes, signature = minus the current contribution
+        lift, lin = -(hyp @ cur[:, 3:6]), -(hyp @ cur[:, 6:9])
+        g_l, a_l, f_l, _ = bank.glr(bank.parameters(buf), bank.signatures(lift, 0 * lift, lin))
+        lv = self._level_rows & (bank.required <= self._fill)
+        g_l, a_l, f_l = g_l[lv], a_l[lv], f_l[lv]
+        parts = [(g_l, a_l, f_l <= self._fit_level + c.fit_allowance * g_l, g_l,
+                  [(LEVEL, int(m)) for m in bank.windows[lv]])]
+        if full:
+            tb = self.templates
+            g, amp, fit, dof, g_noise = tb.glr(buf, tb.templates(hist, hyp))
+            shape = (-1, len(self.hypotheses))
+            g, amp, fit, dof, g_noise = (x.reshape(shape) for x in (g, amp, fit, dof, g_noise))
+            fit_ok = fit <= self._fit_dof[np.minimum(dof, len(self._fit_dof) - 1)] \
+                + c.fit_allowance * g
+            parts.append((g, amp, fit_ok, g_noise,
+                          [(m, int(nw)) for m in tb.modes for nw in tb.windows]))
+        g = np.concatenate([x[0] for x in parts])
+        amp = np.concatenate([x[1] for x in parts])
+        fit_ok = np.concatenate([x[2] for x in parts])
+        g_iso = np.concatenate([x[3] for x in parts])
+        rows = [r for x in parts for r in x[4]]
+        if not rows:
+            return
+        self.max_statistic = float(g.max())
+        self.peak_statistic = max(self.peak_statistic, self.max_statistic)
+        plausible = (amp >= c.min_loss_fraction) & (amp <= c.max_loss_fraction) & fit_ok \
+            & (g >= floor)
+        if not plausible.any():
+            return
+        best_any = g_iso.max(axis=0)      # best evidence per rotor set, any window and mode
+        # rivals of h: every other rotor set except those containing h (Occam: a pair must
+        # earn its second rotor with its own lead over the single one)
+        rival = np.where(self._rivals, best_any[None, :], -np.inf).max(axis=1)   # (H,)
+        margin = g_iso - rival[None, :]
+        imu = plausible & (g >= th.detect) & (margin >= th.isolation)
+        confirmed = np.zeros_like(imu)
+        if esc_h is not None:
+            confirmed[:, esc_h] = plausible[:, esc_h] & (margin[:, esc_h] >= th.confirm_isolation)
+        passing = imu | confirmed
+        if not passing.any():
+            return
+        r, h = np.unravel_index(np.argmax(np.where(passing, g_iso, -1.0)), g.shape)
+        channel = 'imu' if imu[r, h] else 'imu+esc'
+        lead = np.clip(g_iso[r, h] - best_any, 0.0, 1400.0)
+        odds = float(np.sum(np.exp(-0.5 * lead) * self._prior_odds[h]))
+        odds += math.exp(-0.5 * min(g[r, h], 1400.0))
+        esc_agrees = None
+        if self._esc_seen:
+            esc_agrees = self._esc_flag == self.hypotheses[h]
+            odds *= c.confirm_isolation_error if esc_agrees else 1.0 / c.confirm_isolation_error
+        mode, window = rows[r]
+        self.decision = Decision(
+            rotors=self.hypotheses[h], t=t, onset=t - window * c.period, mode=mode,
+            window=window * c.period, statistic=float(g[r, h]), margin=float(margin[r, h]),
+            loss_fraction=float(amp[r, h]), confidence=1.0 / (1.0 + odds), channel=channel,
+            esc_agrees=esc_agrees)
+
+    def _esc_hypothesis(self):
+        """Return the index of the hypothesis ESC telemetry names, or None."""
+        if not self._esc_flag:
+            return None
+        try:
+            return self.hypotheses.index(self._esc_flag)
+        except ValueError:
+            return None
+
+    def _check(self, what, sample, attr, n):
+        """Return (t, values list) of a sample, or (None, None) after rejecting it."""
+        t = getattr(sample, 't', None)
+        values = getattr(sample, attr, None)
+        if isinstance(t, bool) or not isinstance(t, (int, float, np.floating, np.integer)):
+            self._reject('shape', f'{what} sample: t must be a number, got {t!r}')
+            return None, None
+        t = float(t)
+        if not math.isfinite(t):
+            self._reject('nonfinite', f'{what} sample: t = {t!r} is not finite')
+            return None, None
+        vec = self._vector(values, n)
+        if vec is None:
+            reason = 'shape' if self._vector(values, n, False) is None else 'nonfinite'
+            self._reject(reason, f'{what} sample at t = {t!r} s: {attr} must be {n} finite '
+                                 f'numbers, got {values!r}')
+            return None, None
+        return t, vec
+
+    @staticmethod
+    def _vector(values, n, finite=True):
+        """Return ``values`` as a list of ``n`` floats (finite if asked), or None."""
+        if isinstance(values, np.ndarray) and values.shape == (n,) and values.dtype.kind == 'f':
+            out = values.tolist()
+        else:
+            try:
+                arr = np.asarray(values, dtype=float)
+            except (TypeError, ValueError):
+                return None
+            if arr.shape != (n,):
+                return None
+            out = arr.tolist()
+        if finite:
+            for v in out:
+                if not math.isfinite(v):
+                    return None
+        return out
+
+    def _reject(self, reason, message):
+        self.rejected[reason] += 1
+        warnings.warn(DetectorInputWarning(f'rejected ({reason}): {message}'), stacklevel=3)
+        return False
+
+
+__all__ = [
+    'DECAY_MODES', 'Decision', 'DetectionConfig', 'DetectionConfigError',
+    'DetectorInputWarning', 'PAIR_HYPOTHESES', 'RotorFailureDetector', 'SINGLE_HYPOTHESES',
+    'TestBank', 'Thresholds', 'derive_thresholds', 'detection_config_from_mapping',
+    'fault_shapes', 'load_detection_config',
+]

@@ -1,0 +1,338 @@
+"""Rotor-failure detector: statistics, isolation and latency, robustness, ESC, config, runner."""
+
+from dataclasses import replace
+import math
+import statistics
+import warnings
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from quad_emergency.benchmarks.detection import controller_for, make_run
+from quad_emergency.core.control import load_controller_config
+from quad_emergency.core.detection import (DetectionConfig, DetectionConfigError,
+                                           DetectorInputWarning, RotorFailureDetector,
+                                           _MotorModel, detection_config_from_mapping,
+                                           load_detection_config)
+from quad_emergency.core.scenario import run_scenario
+from quad_emergency.core.signals import ImuSample, RotorSpeeds
+from quad_emergency.core.sim import SimConfig, Simulator, nominal_hover_speeds
+from quad_emergency.core.dynamics import make_state
+
+LATENCY_GOAL = 0.015     # [s] median goal of an instant stop (issue 5)
+LATENCY_MAX = 0.030      # [s] max goal
+
+
+@pytest.fixture(scope='module')
+def controller_config():
+    """Return the shipped controller config without precomputed gain schedules."""
+    return replace(load_controller_config(), precompute_failures=())
+
+
+class Feed:
+    """Pass samples to a detector, optionally dropping, corrupting or blocking some."""
+
+    def __init__(self, detector, drop=None, corrupt=None, esc=True, esc_override=None):
+        self.detector = detector
+        self.drop = drop                  # (t0, t1): no IMU samples in [t0, t1)
+        self.corrupt = corrupt            # every n-th sample: a NaN copy and an old duplicate
+        self.esc = esc
+        self.esc_override = esc_override  # function(RotorSpeeds) -> RotorSpeeds
+        self.count = 0
+        self.last = None
+
+    def update_imu(self, sample):
+        """Feed one IMU sample (with the configured faults)."""
+        if self.drop and self.drop[0] <= sample.t < self.drop[1]:
+            return False
+        self.count += 1
+        if self.corrupt and self.count % self.corrupt == 0:
+            bad = ImuSample(sample.t, np.array([np.nan, 0.0, 0.0]), sample.accel_b)
+            self.detector.update_imu(bad)
+            self.detector.update_imu(ImuSample(sample.t, sample.gyro_b,
+                                               np.array([0.0, np.inf, 9.8])))
+            ok = self.detector.update_imu(sample)
+            if self.last is not None:
+                self.detector.update_imu(self.last)        # out of order
+            self.last = sample
+            return ok
+        self.last = sample
+        return self.detector.update_imu(sample)
+
+    def update_command(self, rotor_speeds):
+        """Feed the command."""
+        return self.detector.update_command(rotor_speeds)
+
+    def update_telemetry(self, rotor_speeds):
+        """Feed telemetry (or drop it / replace it)."""
+        if not self.esc:
+            return True
+        if self.esc_override is not None:
+            rotor_speeds = self.esc_override(rotor_speeds)
+        return self.detector.update_telemetry(rotor_speeds)
+
+    def status(self):
+        """Return the detector's status."""
+        return self.detector.status()
+
+
+def fly(vehicle, controller_config, condition='hover', failed=(), decay='instant', seed=0,
+        failure_time=0.6, duration=None, feed=None, detection='none', screen=True,
+        controller=None):
+    """Run a closed-loop scenario with the detector observing; return (detector, result)."""
+    scenario, manoeuvre = make_run(condition, seed, failed, failure_time, decay,
+                                   duration if duration is not None else failure_time + 0.2,
+                                   detection)
+    controller = controller or controller_for(vehicle, controller_config, {}, manoeuvre, seed)
+    det = RotorFailureDetector(vehicle, screen=screen)
+    source = feed(det) if feed is not None else Feed(det, esc=False)
+    res = run_scenario(scenario, vehicle, controller=controller, detector=source)
+    assert res.error is None, res.error
+    return det, res
+
+
+def latency(det, res):
+    """Return decision time minus injection time [s] (inf without a decision)."""
+    if det.decision is None:
+        return math.inf
+    return det.decision.t - res.summary['fault_injected_at']
+
+
+# -- statistics -----------------------------------------------------------------------------------
+def test_thresholds_follow_from_the_false_alarm_budget(vehicle):
+    det = RotorFailureDetector(vehicle)
+    cfg, th = det.config, det.thresholds
+    p = cfg.false_alarm_rate / 3600.0 / cfg.imu_rate
+    n = det.bank.n_rows * len(det.hypotheses)
+    assert th.tests_per_sample == n == 20 * 6
+    assert th.detect == pytest.approx(stats.norm.isf(p / n) ** 2, rel=1e-12)
+    assert th.isolation == pytest.approx(2.0 * math.log(5 / cfg.isolation_error))
+    assert th.fit['lag'] == pytest.approx(stats.chi2.isf(cfg.fit_probability, 8))
+    # a 10x stricter budget raises the threshold
+    strict = RotorFailureDetector(vehicle, cfg.with_overrides(false_alarm_rate=1e-4))
+    assert strict.thresholds.detect > th.detect + 3.0
+
+
+def test_whitened_residual_is_chi2_under_white_sensor_noise(vehicle):
+    """With the model-error floors off, z' V^-1 z of pure sensor noise is chi^2 (dof = params)."""
+    cfg = DetectionConfig(angular_model_error=(0.0, 0.0, 0.0), momentum_model_error=0.0,
+                          linear_model_error=(0.0, 0.0, 0.0),
+                          level_angular_model_error=(0.0, 0.0, 0.0),
+                          level_linear_model_error=(0.0, 0.0, 0.0))
+    bank = RotorFailureDetector(vehicle, cfg).bank
+    rng = np.random.default_rng(5)
+    sigma = np.array([cfg.gyro_noise] * 3 + [cfg.accel_noise] * 3)
+    change = np.array([m != 'level' for m in bank.modes])
+    chis = []
+    for _ in range(3000):
+        buf = rng.standard_normal((bank.size, 6)) * sigma
+        buf[:, 0:3] += 7.0                  # a gyro bias: no effect on any row
+        chi = bank.whitened(buf)[1]
+        buf[:, 0:6] += np.linspace(0.0, 3.0, bank.size)[:, None]   # a trend: only level rows
+        assert bank.whitened(buf)[1][change] == pytest.approx(chi[change])
+        chis.append(chi)
+    chis = np.array(chis)
+    dof = np.array([bank.params_per_mode[m] for m in bank.modes])
+    assert chis.mean(axis=0) == pytest.approx(dof, rel=0.06)
+    assert chis.var(axis=0) == pytest.approx(2 * dof, rel=0.2)
+
+
+def test_motor_model_matches_the_simulator(vehicle):
+    sim = Simulator(vehicle, SimConfig(noise=False),
+                    make_state((0, 0, 50), rotor_speed=nominal_hover_speeds(vehicle)))
+    motor = _MotorModel(vehicle)
+    rng = np.random.default_rng(2)
+    worst = 0.0
+    for k in range(600):
+        if k % 2 == 0:       # 500 Hz commands, some saturating, some reversed (clipped to 0)
+            cmd = np.array(nominal_hover_speeds(vehicle)) * rng.uniform(-0.2, 2.5, 4)
+        motor.command(sim.t, cmd, sim.rotor_speeds if k == 0 else None)
+        sim.step(cmd)
+        motor.advance(sim.t)
+        worst = max(worst, float(np.max(np.abs(np.subtract(motor.w, sim.rotor_speeds)))))
+    assert worst < 1e-3
+
+
+# -- isolation and latency ------------------------------------------------------------------------
+@pytest.mark.parametrize('rotor', [1, 2, 3, 4])
+def test_each_rotor_is_isolated_in_hover_within_the_latency_goal(vehicle, controller_config,
+                                                                 rotor):
+    lat = []
+    for seed in (0, 1):
+        det, res = fly(vehicle, controller_config, failed=(rotor,), seed=seed)
+        assert det.decision is not None, f'rotor {rotor} seed {seed}: not detected'
+        assert det.decision.rotors == (rotor,)
+        assert det.decision.confidence > 0.999
+        assert 0.5 <= det.decision.loss_fraction <= 2.0
+        lat.append(latency(det, res))
+    assert max(lat) <= LATENCY_GOAL, lat
+
+
+@pytest.mark.parametrize('condition', ['cruise', 'manoeuvre', 'gusts'])
+def test_isolation_in_cruise_manoeuvre_and_gusts(vehicle, controller_config, condition):
+    lat = []
+    for rotor in (1, 2, 3, 4):
+        det, res = fly(vehicle, controller_config, condition, failed=(rotor,), seed=rotor,
+                       failure_time=0.9)
+        assert det.decision is not None and det.decision.rotors == (rotor,), \
+            (condition, rotor, det.decision)
+        lat.append(latency(det, res))
+    assert statistics.median(lat) <= LATENCY_GOAL and max(lat) <= LATENCY_MAX, lat
+
+
+@pytest.mark.parametrize('rotor', [1, 4])
+def test_motor_lag_spin_down_is_isolated(vehicle, controller_config, rotor):
+    det, res = fly(vehicle, controller_config, failed=(rotor,), decay='lag', seed=3)
+    assert det.decision is not None and det.decision.rotors == (rotor,)
+    assert latency(det, res) <= LATENCY_MAX
+
+
+@pytest.mark.parametrize('pair', [(1, 3), (2, 4)])
+@pytest.mark.parametrize('decay', ['instant', 'lag'])
+def test_two_opposing_rotors(vehicle, controller_config, pair, decay):
+    det, res = fly(vehicle, controller_config, failed=pair, decay=decay, seed=4)
+    assert det.decision is not None, 'not detected'
+    assert det.decision.rotors == pair
+    assert det.status().failed_rotors == pair
+    assert latency(det, res) <= LATENCY_MAX
+
+
+# -- no false alarm -------------------------------------------------------------------------------
+def test_no_alarm_in_a_noisy_aggressive_manoeuvre_with_gusts(vehicle, controller_config):
+    det, res = fly(vehicle, controller_config, 'mixed', seed=11, duration=6.0, screen=False)
+    assert det.decision is None
+    rates = np.abs(res.log[:, 11:13])
+    assert rates.max() > 4.0 and res.tilt.max() > 25.0, 'the manoeuvre was not aggressive'
+    assert det.peak_statistic < 0.75 * det.thresholds.detect
+    assert det.status().confidence > 0.99
+
+
+# -- robustness -----------------------------------------------------------------------------------
+def test_imu_dropout_of_50_ms_is_not_a_rotor_failure(vehicle, controller_config):
+    with pytest.warns(DetectorInputWarning, match='dropout'):
+        det, res = fly(vehicle, controller_config, duration=1.2,
+                       feed=lambda d: Feed(d, drop=(0.5, 0.55)))
+    assert det.decision is None
+    assert det.gaps == 1
+    assert det.armed
+
+
+@pytest.mark.parametrize('failure_time, limit', [(0.8, LATENCY_GOAL), (0.52, 0.2)])
+def test_failure_after_or_during_a_dropout_is_still_isolated(vehicle, controller_config,
+                                                             failure_time, limit):
+    """After the re-arm the change test works; a loss inside the gap is caught by the level test."""
+    with pytest.warns(DetectorInputWarning, match='dropout'):
+        det, res = fly(vehicle, controller_config, failed=(2,), failure_time=failure_time,
+                       duration=failure_time + 0.3, feed=lambda d: Feed(d, drop=(0.5, 0.55)))
+    assert det.decision is not None and det.decision.rotors == (2,)
+    assert latency(det, res) <= limit
+
+
+def test_nan_and_out_of_order_samples_are_rejected_and_do_not_trip(vehicle, controller_config):
+    with pytest.warns(DetectorInputWarning, match='rejected'):
+        det, res = fly(vehicle, controller_config, duration=1.0,
+                       feed=lambda d: Feed(d, corrupt=7))
+    assert det.decision is None
+    assert det.rejected['nonfinite'] >= 2 * 100
+    assert det.rejected['out_of_order'] >= 100
+    assert det.gaps == 0
+    with pytest.warns(DetectorInputWarning):
+        det, res = fly(vehicle, controller_config, failed=(3,),
+                       feed=lambda d: Feed(d, corrupt=7))
+    assert det.decision.rotors == (3,) and latency(det, res) <= LATENCY_GOAL
+
+
+def test_bad_commands_and_telemetry_are_rejected(vehicle):
+    det = RotorFailureDetector(vehicle)
+    with pytest.warns(DetectorInputWarning):
+        assert not det.update_command(RotorSpeeds(0.0, np.array([1.0, np.nan, 1.0, 1.0])))
+        assert not det.update_command(RotorSpeeds(0.0, np.ones(3)))
+        assert not det.update_telemetry(RotorSpeeds(float('nan'), np.ones(4)))
+        assert not det.update_imu(ImuSample('x', np.zeros(3), np.zeros(3)))
+    assert det.rejected == {'nonfinite': 2, 'shape': 2, 'out_of_order': 0, 'late_command': 0}
+    assert not det.status().fault
+
+
+def test_latched_until_reset(vehicle, controller_config):
+    det, res = fly(vehicle, controller_config, failed=(1,), duration=1.2)
+    first = det.decision
+    assert first is not None and first.rotors == (1,)
+    st = det.status()
+    assert st.fault and st.detected_at == first.t and st.t > first.t + 0.5
+    det.reset()
+    assert not det.status().fault and det.status().detected_at is None
+    assert not det.armed and det.samples == 0
+    # a ground test after the reset: nominal flight, nothing declared
+    _, _ = fly(vehicle, controller_config, duration=0.8, feed=lambda d: Feed(det, esc=False))
+    assert det.decision is None and det.armed
+
+
+# -- ESC telemetry --------------------------------------------------------------------------------
+def test_esc_telemetry_agrees_and_is_never_slower(vehicle, controller_config):
+    for rotor in (2, 3):
+        imu, res_imu = fly(vehicle, controller_config, failed=(rotor,), seed=rotor)
+        both, res_both = fly(vehicle, controller_config, failed=(rotor,), seed=rotor,
+                             feed=lambda d: Feed(d, esc=True))
+        assert both.decision.rotors == (rotor,)
+        assert both.decision.esc_agrees is True
+        assert imu.decision.esc_agrees is None
+        assert latency(both, res_both) <= latency(imu, res_imu)
+
+
+def test_esc_telemetry_alone_never_declares(vehicle, controller_config):
+    def rotor3_reads_zero(rs):
+        speeds = np.array(rs.speeds)
+        speeds[2] = 0.0
+        return RotorSpeeds(rs.t, speeds)
+
+    with pytest.warns(DetectorInputWarning, match='telemetry fault'):
+        det, _ = fly(vehicle, controller_config, duration=0.8,
+                     feed=lambda d: Feed(d, esc_override=rotor3_reads_zero))
+    assert det.esc_flagged == (3,)
+    assert det.decision is None
+    assert det.esc_disagreements >= 1
+
+
+# -- configuration --------------------------------------------------------------------------------
+def test_shipped_config_is_the_default():
+    assert load_detection_config() == DetectionConfig()
+
+
+@pytest.mark.parametrize('data, words', [
+    ({'gyro_nois': 0.1}, ['gyro_nois', 'unknown']),
+    ({'gyro_noise': -0.1}, ['gyro_noise', '-0.1']),
+    ({'accel_noise': float('nan')}, ['accel_noise', 'nan']),
+    ({'change_windows': [0.002, 0.0025]}, ['change_windows', '0.0025']),
+    ({'change_windows': []}, ['change_windows']),
+    ({'decay_modes': ['instant', 'slow']}, ['decay_modes', 'slow']),
+    ({'false_alarm_rate': 'often'}, ['false_alarm_rate', 'often']),
+    ({'isolation_error': 1.5}, ['isolation_error', '1.5']),
+    ({'linear_model_error': [0.1, 0.2]}, ['linear_model_error', '2']),
+    ({'esc_samples': 0}, ['esc_samples', '0']),
+    ({'min_loss_fraction': 3.0}, ['min_loss_fraction', '3.0']),
+])
+def test_bad_config_names_key_and_value(data, words):
+    with pytest.raises(DetectionConfigError) as err:
+        detection_config_from_mapping(data, where='detection.yaml')
+    for w in words:
+        assert w in str(err.value)
+    assert 'detection.yaml' in str(err.value)
+
+
+# -- the scenario runner --------------------------------------------------------------------------
+def test_runner_switches_the_controller_on_the_detector_decision(vehicle):
+    from quad_emergency.core.control import FlightController
+    controller = FlightController(vehicle, replace(load_controller_config(),
+                                                   precompute_failures=()))
+    with warnings.catch_warnings():
+        warnings.simplefilter('error', DetectorInputWarning)
+        det, res = fly(vehicle, None, failed=(4,), failure_time=0.6, duration=1.0,
+                       detection='detector', controller=controller,
+                       feed=lambda d: Feed(d, esc=True))
+    s = res.summary
+    assert s['isolated_rotor'] == 4
+    assert s['fault_detected_at'] == pytest.approx(det.decision.t)
+    assert 0.0 < s['fault_detected_at'] - s['fault_injected_at'] <= LATENCY_GOAL
+    assert controller.failed_rotors == (4,) and controller.mode == 'fault_tolerant'
+    assert controller.failure_declared_at == pytest.approx(det.decision.t)
