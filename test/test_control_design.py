@@ -5,6 +5,7 @@ vehicle parameters, not taken from the code under test.
 """
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -273,10 +274,5 @@ def test_shipped_config_equals_the_defaults():
     ({'fault_tolerant': {'lqr': 1}}, 'lqr'),
 ])
 def test_bad_config_names_the_key(mapping, key):
-    with pytest.raises(ControllerConfigError, match=re_escape(key)):
+    with pytest.raises(ControllerConfigError, match=re.escape(key)):
         controller_config_from_mapping(mapping)
-
-
-def re_escape(text):
-    import re
-    return re.escape(text)

@@ -138,6 +138,25 @@ def test_whitened_residual_is_chi2_under_white_sensor_noise(vehicle):
     assert chis.var(axis=0) == pytest.approx(2 * dof, rel=0.2)
 
 
+def test_hover_signatures_match_the_closed_form(vehicle):
+    """Losing rotor i in hover removes f = m g / (4 cos a) at arm l: R1 +q, R2 -p, R3 -q, R4 +p."""
+    det = RotorFailureDetector(vehicle)
+    sig = det.signatures_at((0.0, 0.0, 0.0), nominal_hover_speeds(vehicle))
+    a = abs(vehicle.rotor_tilt[0])
+    f = vehicle.weight / (4.0 * math.cos(a))
+    inertia = det.model.inertia_total_b
+    roll = vehicle.arm_length * f * math.cos(a) / inertia[0, 0]
+    yaw = f * (vehicle.arm_length * math.sin(a) - vehicle.reaction_torque_coefficient) \
+        / inertia[2, 2]
+    expect = {(1,): (0, roll, yaw), (2,): (-roll, 0, -yaw), (3,): (0, -roll, yaw),
+              (4,): (roll, 0, -yaw), (1, 3): (0, 0, 2 * yaw), (2, 4): (0, 0, -2 * yaw)}
+    for rotors, acc in expect.items():
+        np.testing.assert_allclose(sig[rotors]['angular_acceleration'], acc, atol=1e-9)
+        assert sig[rotors]['specific_force'][2] == pytest.approx(-len(rotors) * f * math.cos(a)
+                                                                 / vehicle.mass)
+    assert roll == pytest.approx(64.5, abs=0.1) and yaw == pytest.approx(11.8, abs=0.1)
+
+
 def test_motor_model_matches_the_simulator(vehicle):
     sim = Simulator(vehicle, SimConfig(noise=False),
                     make_state((0, 0, 50), rotor_speed=nominal_hover_speeds(vehicle)))

@@ -13,7 +13,7 @@ from scipy.optimize import linprog
 from quad_emergency.cli import main
 from quad_emergency.core.maps import load_map, map_from_mapping
 from quad_emergency.core.planning import (
-    Planner, PlannerConfig, PlanningError, path_length, segments_hit_boxes,
+    Planner, PlannerConfig, PlanningError, densify, path_length, segments_hit_boxes,
     shortest_through_vertices)
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -283,6 +283,23 @@ def test_shortening_limits():
     short, order = shortest_through_vertices(pts, lambda a, b: np.zeros(len(a), dtype=bool))
     assert np.array_equal(order, np.arange(30))                    # nothing visible: unchanged
     assert len(shortest_through_vertices(pts[:2], None)[0]) == 2
+
+
+def test_taut_shortening_is_never_longer_than_the_papers(town, planner):
+    for seed in range(4):
+        r = planner.plan((20, 20, 100), (280, 290, 0), until_found=True, seed=seed,
+                         shortening='none')
+        paper = planner.shorten(r.raw_path)
+        taut = planner.tighten(r.raw_path)
+        assert path_length(taut) <= path_length(paper) + 1e-9
+        _assert_clear(town, taut, planner.config.margin)
+        assert np.allclose(taut[0], r.raw_path[0]) and np.allclose(taut[-1], r.raw_path[-1])
+    dense = densify([(0, 0, 0), (10, 0, 0), (10, 25, 0)], 4.0)
+    steps = np.linalg.norm(np.diff(dense, axis=0), axis=1)
+    assert len(dense) == 1 + 3 + 7 and np.all(steps <= 4.0 + 1e-12)
+    assert path_length(dense) == pytest.approx(35.0)
+    with pytest.raises(ValueError, match='spacing'):
+        planner.tighten(r.raw_path, spacing=0.0)
 
 
 def test_ompl_simplifier_option(planner):

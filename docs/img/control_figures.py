@@ -21,7 +21,7 @@ sys.path.insert(0, os.path.join(HERE, '..', '..', 'test'))
 from test_control_closed_loop import (HOVER_SPEEDS, closed_loop, failure_metrics,  # noqa
                                       tilt_deg)
 from quad_emergency.core.control import (ControllerConfig, FaultTolerantConfig,  # noqa: E402
-                                         FlightController, GainSchedule, LqrPreset, design,
+                                         FlightController, GainSchedule, LqrPreset,
                                          sampled_poles)
 from quad_emergency.core.dynamics import make_state  # noqa: E402
 from quad_emergency.core.trim import solve_relaxed_hover  # noqa: E402
@@ -87,7 +87,8 @@ def step_runs():
 def weight_sweep():
     hover = solve_relaxed_hover(VEHICLE, (4,), 0.0)
     goal = np.array([-5.0, 2.0, 16.0])
-    print('\n| Qn | lag state | slowest design pole | error 15-25 s max [m] | within 0.5 m after |')
+    print('\n| Qn | lag state | slowest design pole | error 15-25 s max [m] |'
+          ' within 0.5 m after |')
     for qn in (20.0, 200.0, 1e3, 3e3, 1e4, 2e4, 5e4):
         for lag in (False, True):
             pr = LqrPreset('x', q=(10.0, 1.0, qn, qn), r=(5.0, 1.0), thrust_lag=lag)

@@ -391,6 +391,138 @@ def summarize(results, wall, quick):
     return '\n'.join(lines) + '\n'
 
 
+class _Recorder:
+    """Feed a detector and keep its residual after every IMU sample (for the trace figure)."""
+
+    def __init__(self, detector, esc=False):
+        self.detector = detector
+        self.esc = esc
+        self.rows = []
+
+    def update_imu(self, sample):
+        """Pass the sample on and record (t, D, e)."""
+        ok = self.detector.update_imu(sample)
+        self.rows.append([sample.t] + self.detector.residual)
+        return ok
+
+    def update_command(self, rotor_speeds):
+        """Pass the command on."""
+        return self.detector.update_command(rotor_speeds)
+
+    def update_telemetry(self, rotor_speeds):
+        """Pass telemetry on if enabled."""
+        return self.detector.update_telemetry(rotor_speeds) if self.esc else True
+
+    def status(self):
+        """Return the detector's status."""
+        return self.detector.status()
+
+
+def _traced_run(rotors, decay, noise, seed=0, failure_time=1.0, after=0.06):
+    """Run a hover failure with a recording detector; return (detector, recorder, result)."""
+    from ..core.detection import RotorFailureDetector
+    from ..core.scenario import run_scenario
+    vehicle, config, schedules = _context(False)
+    scenario, _ = make_run('hover', seed, rotors, failure_time, decay, failure_time + after)
+    scenario = scenario.with_overrides(noise=noise)
+    det = RotorFailureDetector(vehicle, screen=False, record=True)
+    rec = _Recorder(det)
+    res = run_scenario(scenario, vehicle, controller=controller_for(vehicle, config, {},
+                                                                    False, seed),
+                       detector=rec)
+    return det, rec, res
+
+
+def figures(results, img_dir):
+    """Draw docs/img/detection_{trace,noncentrality,latency}.png; return their paths."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    os.makedirs(img_dir, exist_ok=True)
+    paths = []
+    # 1. a trace: rotor 4 stops at once in hover, noisy sensors
+    det, rec, res = _traced_run((4,), 'instant', True, after=0.04)
+    t_inj = res.summary['fault_injected_at']
+    rows = np.array(rec.rows)
+    keep = rows[:, 0] >= t_inj - 0.05
+    tr = (rows[keep, 0] - t_inj) * 1e3
+    fig, ax = plt.subplots(3, 1, figsize=(7.5, 8.0), sharex=True)
+    for k, name in enumerate(('p', 'q', 'r')):
+        d = rows[keep, 1 + k]
+        ax[0].plot(tr, d - d[tr <= 0][-1], label=f'D_{name}')
+    ax[0].set_ylabel('integrated angular\nresidual D [rad/s]')
+    for k, name in enumerate(('x', 'y', 'z')):
+        ax[1].plot(tr, rows[keep, 4 + k], label=f'e_{name}')
+    ax[1].set_ylabel('specific-force\nresidual e [m/s^2]')
+    hist_t = np.array([h[0] for h in det.history])
+    g = np.array([h[1] for h in det.history])
+    sel = hist_t >= t_inj - 0.05
+    for j, hyp in enumerate(det.hypotheses):
+        ax[2].semilogy((hist_t[sel] - t_inj) * 1e3, np.maximum(g[sel, j], 0.1),
+                       label='H ' + '+'.join(map(str, hyp)), lw=2.0 if hyp == (4,) else 1.0)
+    ax[2].axhline(det.thresholds.detect, color='k', ls='--', lw=1, label='threshold h')
+    ax[2].set_ylabel('GLR g (best window)')
+    ax[2].set_xlabel('time since rotor 4 stopped [ms]')
+    for a in ax:
+        a.axvline(0.0, color='grey', lw=0.8)
+        if det.decision is not None:
+            a.axvline((det.decision.t - t_inj) * 1e3, color='r', lw=0.8)
+        a.legend(fontsize=7, ncol=3, loc='upper left')
+        a.grid(alpha=0.3)
+    ax[0].set_title('Rotor 4 stops at once in hover (noisy IMU); red: decision')
+    fig.tight_layout()
+    paths.append(os.path.join(img_dir, 'detection_trace.png'))
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    # 2. noncentrality (the noise-free statistic) vs time since the failure
+    fig, ax = plt.subplots(1, 2, figsize=(9.0, 3.8), sharey=True)
+    for a, decay in zip(ax, ('instant', 'lag')):
+        for rotors in ((1,), (2,), (3,), (4,), (1, 3), (2, 4)):
+            det, _, res = _traced_run(rotors, decay, False, after=0.03)
+            t_inj = res.summary['fault_injected_at']
+            ht = np.array([h[0] for h in det.history]) - t_inj
+            j = det.hypotheses.index(rotors)
+            g = np.array([h[1][j] for h in det.history])
+            sel = (ht > 0) & (ht <= 0.03 + 1e-9)
+            a.semilogy(ht[sel] * 1e3, np.maximum(g[sel], 0.1), marker='.', ms=3,
+                       label='+'.join(map(str, rotors)))
+        h = det.thresholds.detect
+        a.axhline(h, color='k', ls='--', lw=1, label='h')
+        a.axhline((math.sqrt(h) + 2.326) ** 2, color='k', ls=':', lw=1, label='99 % power')
+        a.set_title(f'{decay} stop, hover, noise-free statistic')
+        a.set_xlabel('time since the failure [ms]')
+        a.grid(alpha=0.3, which='both')
+        a.legend(fontsize=7, ncol=2)
+    ax[0].set_ylabel('noncentrality lambda of the true\nhypothesis (best window)')
+    fig.tight_layout()
+    paths.append(os.path.join(img_dir, 'detection_noncentrality.png'))
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    # 3. latency distributions of the benchmark
+    groups = []
+    for kind, label in (('latency', 'instant'), ('latency-esc', 'instant+ESC'),
+                        ('latency-lag', 'lag')):
+        for cond in CONDITIONS:
+            lat = [r['latency'] * 1e3 for r in results if r['kind'] == kind
+                   and r['condition'] == cond and r['latency'] is not None]
+            if lat:
+                groups.append((f'{cond}\n{label}', lat))
+    if groups:
+        fig, ax = plt.subplots(figsize=(9.0, 3.8))
+        ax.boxplot([g for _, g in groups], showfliers=True)
+        ax.set_xticks(range(1, len(groups) + 1), [n for n, _ in groups], fontsize=7)
+        ax.axhline(GOAL_MEDIAN_MS, color='g', ls='--', lw=1, label='median goal')
+        ax.axhline(GOAL_MAX_MS, color='r', ls='--', lw=1, label='max goal')
+        ax.set_ylabel('isolation latency [ms]')
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+        fig.tight_layout()
+        paths.append(os.path.join(img_dir, 'detection_latency.png'))
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+    return paths
+
+
 def _threshold():
     from ..core.detection import RotorFailureDetector
     from ..core.vehicle import load_vehicle
@@ -402,4 +534,9 @@ def run(quick=False):
     jobs = plan(quick)
     wall = time.perf_counter()
     results = run_jobs(jobs)
-    return summarize(results, time.perf_counter() - wall, quick)
+    text = summarize(results, time.perf_counter() - wall, quick)
+    here = os.path.dirname(os.path.abspath(__file__))
+    img = os.path.normpath(os.path.join(here, '..', '..', 'docs', 'img'))
+    paths = figures(results, img)
+    return text + '\nFigures: ' + ', '.join(f'`docs/img/{os.path.basename(p)}`'
+                                            for p in paths) + '.\n'

@@ -50,15 +50,24 @@ def _paper_shortened(planner, result):
     return path_length(path), (time.perf_counter() - t0) * 1e3
 
 
+def _taut(planner, result):
+    """Return (length, ms) of the taut shortening (``Planner.tighten``) of the raw path."""
+    t0 = time.perf_counter()
+    path = planner.tighten(result.raw_path)
+    return path_length(path), (time.perf_counter() - t0) * 1e3
+
+
 def _run_queries(tool, goal, seeds, **kwargs):
-    """Plan once per seed with OMPL's simplifier; add the paper's shortening of the same path."""
+    """Plan once per seed with OMPL's simplifier; add the paper's and the taut shortening."""
     out = []
     for seed in seeds:
         r = tool.plan(START_W, goal, seed=seed, shortening='ompl', **kwargs)
         if r.found:
             r.paper_length, r.paper_ms = _paper_shortened(tool, r)
+            r.taut_length, r.taut_ms = _taut(tool, r)
         else:
             r.paper_length, r.paper_ms = math.inf, 0.0
+            r.taut_length, r.taut_ms = math.inf, 0.0
         out.append(r)
     return out
 
@@ -134,7 +143,8 @@ def run(quick=False):
     for name in ('informedrrtstar', 'bitstar'):
         r = base.plan(START_W, goal, planner=name, time_s=long_s, seed=100,
                       shortening='ompl')
-        best_runs.append((name, r, min(r.length, _paper_shortened(base, r)[0])))
+        shortest = min(r.length, _paper_shortened(base, r)[0], _taut(base, r)[0])
+        best_runs.append((name, r, shortest))
     candidates = [b[2] for b in best_runs]
 
     # Scenario (ii): time to the first path, per planner.
@@ -155,7 +165,8 @@ def run(quick=False):
                                                      time_s=1.0)
     for group in (first, fixed, anytime):
         for results in group.values():
-            candidates += [min(r.length, r.paper_length) for r in results if r.found]
+            candidates += [min(r.length, r.paper_length, r.taut_length)
+                           for r in results if r.found]
     best = min(candidates)
 
     lines += ['### Best-known length', '',
@@ -219,15 +230,21 @@ def run(quick=False):
         rows.append([label, f'{_median(r.iterations for r in results):,.0f}',
                      _ratio(_median(r.raw_length for r in results), best),
                      _ratio(_median(r.paper_length for r in results), best),
-                     _ratio(_median(r.length for r in results), best)])
+                     _ratio(_median(r.taut_length for r in results), best),
+                     _ratio(_median(r.length for r in results), best),
+                     f'{_median(r.taut_ms for r in results):.1f}'])
     lines += ['### Anytime: length after 1 s of planning', '',
               md_table(['planner / RRT* setting', 'iterations', 'raw / best', 'paper / best',
-                        'ompl / best'], rows), '']
+                        'taut / best', 'ompl / best', 'taut shortening [ms]'], rows), '']
+    taut = _median(r.taut_length for r in anytime[VARIANTS[0][0]]) / best
     ratio = _median(r.paper_length for r in anytime[VARIANTS[0][0]]) / best
     inf_ratio = _median(r.paper_length for r in anytime['informedrrtstar (range 50)']) / best
     lines.append(f'- RRT* (paper settings) + paper shortening after 1 s: {ratio:.3f} x best '
                  f"(goal <= {GOAL_RATIO_1S} x: {'met' if ratio <= GOAL_RATIO_1S else 'MISSED'}); "
                  f'informed RRT* + paper shortening: {inf_ratio:.3f} x.')
+    lines.append(f'- RRT* (paper settings) + taut shortening (the default: the paper\'s vertex '
+                 f'search repeated on vertices added every 10 m) after 1 s: {taut:.3f} x best '
+                 f"(goal <= {GOAL_RATIO_1S} x: {'met' if taut <= GOAL_RATIO_1S else 'MISSED'}).")
     lines.append('')
 
     r, n, fast_us, numpy_us = _check_cost(base, goal)

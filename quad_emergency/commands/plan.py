@@ -42,7 +42,8 @@ def register(subparsers):
     p.add_argument('--step', type=float, default=defaults.step, metavar='M',
                    help=f'planner range / RRT* step [m] (default: {defaults.step:g})')
     p.add_argument('--shortening', choices=SHORTENINGS, default=SHORTENINGS[0],
-                   help='paper: vertex search (default); ompl: PathSimplifier; none')
+                   help='taut: the paper\'s vertex search repeated on densified vertices '
+                        '(default); paper: vertex search; ompl: PathSimplifier; none')
     p.add_argument('--plot', metavar='FILE', help='write a PNG figure like the paper\'s Fig. 4')
     p.add_argument('--json', action='store_true', help='print the result as JSON')
     p.set_defaults(func=_run)

@@ -723,10 +723,12 @@ class RotorFailureDetector:
     config : DetectionConfig, mapping or path, optional
         Default: the shipped ``config/detection.yaml``.
     screen : bool
-        Skip the hypothesis tests of a sample whose signature-free bound ``chi^2 = z' V^-1 z``
-        (>= every hypothesis's g) is below the threshold: the same decisions, 4x cheaper.
-        False evaluates every g (for diagnostics: :attr:`peak_statistic` is then the largest
-        g, not a bound).
+        Skip the hypothesis tests of a sample whose fixed-shape statistic ``chi^2 = z' V^-1 z``
+        is below half the threshold (no template comes near a decision then; docs/detection.md).
+        False evaluates every g (diagnostics: :attr:`peak_statistic` is then the largest g).
+    record : bool
+        Keep ``(t, best g per rotor set, best g_noise per rotor set)`` of every evaluated sample
+        in :attr:`history` (diagnostics and figures).
 
     Feed it, in time order: :meth:`update_imu` for every IMU sample, :meth:`update_command`
     whenever the rotor command changes (stamped with the time from which it holds; give it
@@ -735,8 +737,9 @@ class RotorFailureDetector:
     details of a declaration.
     """
 
-    def __init__(self, vehicle, config=None, screen=True):
+    def __init__(self, vehicle, config=None, screen=True, record=False):
         self.screen = bool(screen)
+        self.record = bool(record)
         if config is None:
             config = load_detection_config()
         elif isinstance(config, dict):
@@ -802,6 +805,7 @@ class RotorFailureDetector:
         self._t_cmd = None
         self._w_measured = None
         self.decision = None
+        self.history = []              # with record=True: (t, g per set, g_noise per set)
         self.max_statistic = 0.0       # largest g (or its chi^2 bound) of the last sample
         self.peak_statistic = 0.0      # largest max_statistic since the reset
         self.rejected = {'nonfinite': 0, 'shape': 0, 'out_of_order': 0, 'late_command': 0}
@@ -815,6 +819,12 @@ class RotorFailureDetector:
         """Return True when the tests run (commands known, warm-up after start/gap over)."""
         return (self._armed_at is not None and self._t_imu is not None
                 and self._t_imu >= self._armed_at - _EPS_T)
+
+    @property
+    def residual(self):
+        """Return the latest residuals: D [rad/s] and e [m/s^2] (body FLU), 6 floats."""
+        e = self._last_e if self._last_e is not None else [0.0, 0.0, 0.0]
+        return list(self._d) + list(e)
 
     @property
     def esc_flagged(self):
@@ -1108,6 +1118,8 @@ class RotorFailureDetector:
             return
         self.max_statistic = float(g.max())
         self.peak_statistic = max(self.peak_statistic, self.max_statistic)
+        if self.record:
+            self.history.append((t, g.max(axis=0), g_iso.max(axis=0)))
         plausible = (amp >= c.min_loss_fraction) & (amp <= c.max_loss_fraction) & fit_ok \
             & (g >= floor)
         if not plausible.any():

@@ -40,7 +40,7 @@ import numpy as np
 PLANNERS = ('rrtstar', 'rrtconnect', 'bitstar', 'informedrrtstar', 'rrt')
 """Planner names accepted by :meth:`Planner.plan` (the first is the default)."""
 
-SHORTENINGS = ('paper', 'ompl', 'none')
+SHORTENINGS = ('taut', 'paper', 'ompl', 'none')
 """Path post-processing: the paper's vertex search, OMPL's ``PathSimplifier``, or nothing."""
 
 
@@ -149,7 +149,7 @@ class PlanResult:
     shorten_ms: float = 0.0
     tree: np.ndarray = None
     seed: int = None
-    shortening: str = 'paper'
+    shortening: str = 'taut'
     motion_checks: int = 0
 
     def to_dict(self):
@@ -241,6 +241,19 @@ def path_length(points):
     if len(pts) < 2:
         return 0.0
     return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+
+
+def densify(points, spacing):
+    """Return ``points`` (N, 3) with extra vertices so that no edge is longer than ``spacing``."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(pts) < 2:
+        return pts.copy()
+    pieces = [pts[:1]]
+    for a, b in zip(pts[:-1], pts[1:]):
+        n = max(1, int(math.ceil(np.linalg.norm(b - a) / spacing)))
+        t = np.arange(1, n + 1)[:, None] / n
+        pieces.append(a + t * (b - a))
+    return np.vstack(pieces)
 
 
 def shortest_through_vertices(points, edge_free):
@@ -507,6 +520,30 @@ class Planner:
         mid, _ = shortest_through_vertices(pts[first:last], self.segments_free)
         return np.vstack([pts[:first], mid, pts[last:]])
 
+    def tighten(self, path, spacing=None, rounds=6, tol=1e-4):
+        """Return ``path`` pulled taut: the paper's shortening repeated on densified vertices.
+
+        The paper's vertex search can only cut corners at the planner's vertices. Adding
+        vertices every ``spacing`` metres (default: a fifth of the step) along the current path
+        and searching again lets the corners slide along the obstacles; repeated until the
+        length improves by less than ``tol`` (relative), it approaches the shortest path in the
+        same homotopy class. Never longer than its input (each round keeps the input's edges).
+        """
+        spacing = self.config.step / 5.0 if spacing is None else float(spacing)
+        if not spacing > 0.0:
+            raise ValueError(f'spacing must be > 0 m, got {spacing!r}')
+        best = self.shorten(path)
+        length = path_length(best)
+        for _ in range(rounds):
+            candidate = self.shorten(densify(best, spacing))
+            new = path_length(candidate)
+            if new >= length * (1.0 - tol):
+                if new < length:
+                    best, length = candidate, new
+                break
+            best, length = candidate, new
+        return best
+
     def _check_endpoint(self, point, what):
         """Validate a query end point; return its floor-level projection [m]."""
         p = np.asarray(point, dtype=float).reshape(-1)
@@ -537,7 +574,7 @@ class Planner:
     # ---- planning ---------------------------------------------------------------------------
 
     def plan(self, start_w, goal_w, *, planner='rrtstar', samples=None, until_found=False,
-             time_s=None, seed=None, shortening='paper', keep_tree=False):
+             time_s=None, seed=None, shortening='taut', keep_tree=False):
         """Plan a path from ``start_w`` to ``goal_w`` (paper Sec. IV.B, scenarios (i)/(ii)).
 
         Parameters
@@ -561,8 +598,9 @@ class Planner:
         seed : int, optional
             Seed for OMPL's RNG (re-seeded for this query; repeatable with an iteration budget).
         shortening : str
-            ``'paper'`` (the vertex search), ``'ompl'`` (``PathSimplifier.simplifyMax``) or
-            ``'none'``.
+            ``'taut'`` (default: the paper's vertex search, repeated on vertices added along
+            the path, :meth:`tighten`), ``'paper'`` (the vertex search alone), ``'ompl'``
+            (``PathSimplifier.simplifyMax``) or ``'none'``.
         keep_tree : bool
             Return the planner's graph edges in :attr:`PlanResult.tree` (ignored for BIT*).
 
@@ -618,6 +656,8 @@ class Planner:
         raw = np.vstack(legs_start + [out['raw']] + legs_goal)
         if shortening == 'paper':
             path = self.shorten(raw)
+        elif shortening == 'taut':
+            path = self.tighten(raw)
         else:
             mid = out['simplified'] if shortening == 'ompl' else out['raw']
             path = np.vstack(legs_start + [mid] + legs_goal)
