@@ -25,7 +25,7 @@ max_gap: 2.5                       # IMU periods; a longer interval is a dropout
 
 # Model error the residual may show without a fault (std, on top of the sensor noise)
 angular_model_error: [2.0, 2.0, 4.0]       # rad/s^2, change of p, q, r acceleration
-momentum_model_error: 0.1                  # rad/s, rotor momentum step (lag spin-down)
+momentum_model_error: 0.03                 # rad/s, rate step (motor-speed error x J: ~12 rad/s)
 linear_model_error: [0.2, 0.2, 0.2]        # m/s^2, change of the specific force x, y, z
 level_angular_model_error: [5.0, 5.0, 8.0]  # rad/s^2, absolute angular residual
 level_linear_model_error: [1.5, 1.5, 1.5]  # m/s^2, absolute specific-force residual (drag)

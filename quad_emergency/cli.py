@@ -10,7 +10,8 @@ import sys
 
 from .core.fileio import ConfigError
 
-COMMAND_MODULES = ('hover', 'design', 'bench', 'landing', 'plan', 'simulate')
+COMMAND_MODULES = ('hover', 'design', 'bench', 'landing', 'plan', 'simulate', 'mission',
+                   'demo')
 
 
 def build_parser():

@@ -217,6 +217,15 @@ def test_two_opposing_rotors(vehicle, controller_config, pair, decay):
     assert latency(det, res) <= LATENCY_MAX
 
 
+def test_the_screen_does_not_change_decisions(vehicle, controller_config):
+    for condition, rotor, decay in (('hover', 1, 'instant'), ('hover', 3, 'lag'),
+                                    ('manoeuvre', 2, 'instant'), ('gusts', 4, 'lag')):
+        runs = [fly(vehicle, controller_config, condition, failed=(rotor,), decay=decay,
+                    seed=rotor, failure_time=0.9, screen=screen)[0].decision
+                for screen in (True, False)]
+        assert runs[0] is not None and runs[0] == runs[1], (condition, rotor, decay, runs)
+
+
 # -- no false alarm -------------------------------------------------------------------------------
 def test_no_alarm_in_a_noisy_aggressive_manoeuvre_with_gusts(vehicle, controller_config):
     det, res = fly(vehicle, controller_config, 'mixed', seed=11, duration=6.0, screen=False)
@@ -240,7 +249,7 @@ def test_imu_dropout_of_50_ms_is_not_a_rotor_failure(vehicle, controller_config)
 @pytest.mark.parametrize('failure_time, limit', [(0.8, LATENCY_GOAL), (0.52, 0.2)])
 def test_failure_after_or_during_a_dropout_is_still_isolated(vehicle, controller_config,
                                                              failure_time, limit):
-    """After the re-arm the change test works; a loss inside the gap is caught by the level test."""
+    """After the re-arm the change test works; a loss inside the gap: the level test."""
     with pytest.warns(DetectorInputWarning, match='dropout'):
         det, res = fly(vehicle, controller_config, failed=(2,), failure_time=failure_time,
                        duration=failure_time + 0.3, feed=lambda d: Feed(d, drop=(0.5, 0.55)))

@@ -247,10 +247,10 @@ def plan(quick=False):
             for seed in range(1 if quick else 3):
                 jobs.append(dict(kind='latency-pair', condition='hover', failed=pair, seed=seed,
                                  failure_time=t_fail(), decay=decay, esc=False))
-    n_nominal, length = (2, 30.0) if quick else (20, 60.0)
-    for seed in range(n_nominal):
+    n_nominal, n_exact, length = (2, 1, 25.0) if quick else (20, 4, 60.0)
+    for seed in range(n_nominal):       # the first n_exact evaluate every g (no screen)
         jobs.append(dict(kind='nominal', condition='mixed', seed=100 + seed, duration=length,
-                         screen=False))
+                         screen=seed >= n_exact))
     landing_cases = [((4,), 'hover')] if quick else \
         [((k,), c) for c in ('hover', 'cruise') for k in (1, 2, 3, 4)]
     for rotors, cond in landing_cases:
@@ -338,19 +338,23 @@ def summarize(results, wall, quick):
     early = sum(1 for r in results if r['kind'].startswith('latency') and r['decision']
                 and r['latency'] is not None and r['latency'] < 0)
     nominal_time = sum(r['sim_time'] for r in nominal)
+    exact = [r for r in nominal if not r.get('screen', True)]
     lines.append('\n### False alarms\n')
     lines.append(md_table(
-        ('flights', 'simulated', 'false alarms', 'largest g seen', 'threshold h',
-         'max |p|,|q| rad/s', 'max tilt deg'),
+        ('flights', 'simulated', 'false alarms', 'largest g (unscreened flights)',
+         'threshold h', 'max |p|,|q| rad/s', 'max tilt deg'),
         [(f'{len(nominal)} nominal (setpoint steps, turbulence, gust)',
           f'{nominal_time / 60:.1f} min', alarms_nominal,
-          f'{max(r["peak_statistic"] for r in nominal):.1f}', f'{_threshold():.1f}',
-          f'{max(r["max_rate"] for r in nominal):.1f}',
+          f'{max(r["peak_statistic"] for r in exact):.1f}' if exact else '-',
+          f'{_threshold():.1f}', f'{max(r["max_rate"] for r in nominal):.1f}',
           f'{max(r["max_tilt"] for r in nominal):.1f}')]))
-    lines.append(f'\nAll failure-free flight time in the suite (nominal flights plus every run '
-                 f'before its injection): {clean / 3600:.3f} h, false alarms '
-                 f'{alarms_nominal + early}. "largest g" is the largest GLR of any hypothesis '
-                 f'over all nominal samples (computed without the chi^2 screen).\n')
+    lines.append(f'\nNominal flights: 60 s each (quick: 25 s) of random setpoint steps of up '
+                 f'to 4 m (x, y) and 1.5 m (z) every 0.4-0.9 s, in 3 m/s wind with '
+                 f'Gauss-Markov turbulence (1.5 m/s std) and a (4, -3, 1) m/s 1-cosine gust; '
+                 f'{len(exact)} of them evaluate every hypothesis at every sample (no screen) '
+                 f'for the "largest g" column, the rest run as deployed. All failure-free '
+                 f'flight time in the suite (nominal flights plus every run before its '
+                 f'injection): {clean / 3600:.3f} h, false alarms {alarms_nominal + early}.\n')
     wrong = sum(1 for r in results if r['decision'] is not None and r.get('failed')
                 and tuple(r['decision']['rotors']) != tuple(r['failed']))
     lines.append(f'Wrong isolations in the whole suite: **{wrong}**.\n')
@@ -420,12 +424,15 @@ class _Recorder:
 
 def _traced_run(rotors, decay, noise, seed=0, failure_time=1.0, after=0.06):
     """Run a hover failure with a recording detector; return (detector, recorder, result)."""
-    from ..core.detection import RotorFailureDetector
+    from ..core.detection import RotorFailureDetector, load_detection_config
     from ..core.scenario import run_scenario
     vehicle, config, schedules = _context(False)
     scenario, _ = make_run('hover', seed, rotors, failure_time, decay, failure_time + after)
     scenario = scenario.with_overrides(noise=noise)
-    det = RotorFailureDetector(vehicle, screen=False, record=True)
+    cfg = load_detection_config()
+    if not noise:           # noise-free: never decide, so the statistic is traced throughout
+        cfg = cfg.with_overrides(false_alarm_rate=1e-200)
+    det = RotorFailureDetector(vehicle, cfg, screen=False, record=True)
     rec = _Recorder(det)
     res = run_scenario(scenario, vehicle, controller=controller_for(vehicle, config, {},
                                                                     False, seed),
@@ -486,7 +493,7 @@ def figures(results, img_dir):
             sel = (ht > 0) & (ht <= 0.03 + 1e-9)
             a.semilogy(ht[sel] * 1e3, np.maximum(g[sel], 0.1), marker='.', ms=3,
                        label='+'.join(map(str, rotors)))
-        h = det.thresholds.detect
+        h = _threshold()
         a.axhline(h, color='k', ls='--', lw=1, label='h')
         a.axhline((math.sqrt(h) + 2.326) ** 2, color='k', ls=':', lw=1, label='99 % power')
         a.set_title(f'{decay} stop, hover, noise-free statistic')

@@ -97,7 +97,7 @@ class DetectionConfig:
     warmup: float = 0.1                             # [s]
     max_gap: float = 2.5                            # [IMU periods]
     angular_model_error: tuple = (2.0, 2.0, 4.0)    # [rad/s^2] p, q, r
-    momentum_model_error: float = 0.1               # [rad/s]
+    momentum_model_error: float = 0.03              # [rad/s]
     linear_model_error: tuple = (0.2, 0.2, 0.2)     # [m/s^2] x, y, z
     level_angular_model_error: tuple = (5.0, 5.0, 8.0)   # [rad/s^2]
     level_linear_model_error: tuple = (1.5, 1.5, 1.5)    # [m/s^2]
@@ -931,8 +931,8 @@ class RotorFailureDetector:
             if self._esc_count[i] >= c.esc_samples:
                 flagged.append(i + 1)
         flagged = tuple(flagged)
-        if flagged and not self._esc_flag:
-            self._esc_since = t
+        if flagged and (not self._esc_flag or not self.armed):
+            self._esc_since = t                        # the IMU can only confirm when armed
         if not flagged:
             self._esc_since = None
         elif self._esc_since is not None and t - self._esc_since > c.esc_timeout:

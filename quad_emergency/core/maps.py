@@ -75,6 +75,18 @@ class ObstacleMap:
         """Return True if ``point_w`` lies inside the closed map bounds."""
         return self.bounds.contains(point_w)
 
+    def clearance(self, points_w):
+        """Return each point's Euclidean distance to the nearest obstacle [m], shape (N,).
+
+        0 inside an obstacle; ``inf`` on a map without obstacles. ``points_w`` is (N, 3) or (3,).
+        """
+        p = np.asarray(points_w, dtype=float).reshape(-1, 3)
+        if not self.obstacles:
+            return np.full(len(p), np.inf)
+        lo, hi = self.box_min[None, :, :], self.box_max[None, :, :]
+        gap = np.maximum(np.maximum(lo - p[:, None, :], p[:, None, :] - hi), 0.0)
+        return np.sqrt((gap * gap).sum(axis=2)).min(axis=1)
+
     def obstacle_at(self, point_w, margin=0.0):
         """Return the first obstacle (grown by ``margin``) containing the point, or None."""
         p = np.asarray(point_w, dtype=float)

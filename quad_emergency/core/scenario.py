@@ -331,7 +331,8 @@ def make_controller(scenario, vehicle, trim_command):
     return FlightController(vehicle, scenario.controller_config)
 
 
-def run_scenario(scenario, vehicle=None, sim_config=None, controller=None, detector=None):
+def run_scenario(scenario, vehicle=None, sim_config=None, controller=None, detector=None,
+                 guidance=None):
     """Simulate ``scenario`` in closed loop and return a :class:`ScenarioResult`.
 
     Parameters
@@ -348,6 +349,10 @@ def run_scenario(scenario, vehicle=None, sim_config=None, controller=None, detec
         ``update_imu(ImuSample)``, ``update_telemetry(RotorSpeeds)``,
         ``update_command(RotorSpeeds)`` and ``status() -> FaultStatus``; default for
         ``detection: detector``: a RotorFailureDetector with config/detection.yaml.
+    guidance : object, optional
+        ``setpoint(t, odom, declared_at, declared_rotors) -> (position, velocity)`` asked at
+        every control tick instead of the scenario's own setpoint (e.g. the emergency landing
+        of :class:`~quad_emergency.core.mission.EmergencyGuidance`).
     """
     if vehicle is None:
         from .vehicle import load_vehicle
@@ -441,11 +446,14 @@ def run_scenario(scenario, vehicle=None, sim_config=None, controller=None, detec
             if tick:
                 if declared_at is not None and frozen_at is None:
                     frozen_at = declared_at
+                odom = sim.odometry()
                 key = (t >= scenario.goal_time, frozen_at)
-                if moving or key != sp_key:     # a constant setpoint is built once
+                if guidance is not None:
+                    sp, sp_vel = guidance.setpoint(t, odom, declared_at, declared)
+                elif moving or key != sp_key:   # a constant setpoint is built once
                     sp, sp_vel = scenario.setpoint(t, frozen_at)
                     sp_key = key
-                cmd = controller.update(t, sim.odometry(), sp, sp_vel)
+                cmd = controller.update(t, odom, sp, sp_vel)
                 next_ctrl = t + period
                 if detector is not None:
                     detector.update_command(RotorSpeeds(t, np.asarray(cmd)))

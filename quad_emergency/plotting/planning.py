@@ -22,7 +22,7 @@ def _box_faces(lo, hi):
     return [c[list(q)] for q in quads]
 
 
-def _draw_3d(ax, obstacle_map, result, start, goal):
+def _draw_3d(ax, obstacle_map, result, start, goal, flown=None):
     """Draw the 3-D view (no depth sorting: the paths stay visible through the boxes)."""
     ax.computed_zorder = False
     faces = [f for b in obstacle_map.obstacles for f in _box_faces(b.min, b.max)]
@@ -36,6 +36,8 @@ def _draw_3d(ax, obstacle_map, result, start, goal):
         ax.plot(*result.raw_path.T, color=RAW, linewidth=1.6, zorder=3)
         ax.plot(*result.path.T, color=SHORT, linewidth=2.6, marker='o', markersize=3,
                 markeredgecolor='k', markeredgewidth=0.4, zorder=4)
+    if flown is not None:
+        ax.plot(*flown.T, color='k', linestyle='--', linewidth=1.2, zorder=6)
     ax.scatter(*start, s=50, facecolors='none', edgecolors='blue', linewidths=2,
                depthshade=False, zorder=5)
     ax.scatter(*goal, s=140, marker='*', color='magenta', edgecolors='k', linewidths=0.5,
@@ -52,7 +54,7 @@ def _draw_3d(ax, obstacle_map, result, start, goal):
     ax.set_zlabel('z (up) [m]', rotation=90)
 
 
-def _draw_plane(ax, obstacle_map, result, start, goal, axes, margin):
+def _draw_plane(ax, obstacle_map, result, start, goal, axes, margin, flown=None):
     """Draw a projection on world axes ``axes`` (e.g. (0, 1) top view, (1, 2) side view)."""
     i, j = axes
     rects, grown = [], []
@@ -75,6 +77,8 @@ def _draw_plane(ax, obstacle_map, result, start, goal, axes, margin):
                 zorder=3)
         ax.plot(result.path[:, i], result.path[:, j], color=SHORT, linewidth=2.4, marker='o',
                 markersize=3, markeredgecolor='k', markeredgewidth=0.4, zorder=4)
+    if flown is not None:
+        ax.plot(flown[:, i], flown[:, j], color='k', linestyle='--', linewidth=1.0, zorder=6)
     ax.plot(start[i], start[j], 'o', markersize=8, markerfacecolor='none',
             markeredgecolor='blue', markeredgewidth=2, zorder=5)
     ax.plot(goal[i], goal[j], '*', color='magenta', markersize=14, markeredgecolor='k',
@@ -88,7 +92,8 @@ def _draw_plane(ax, obstacle_map, result, start, goal, axes, margin):
     ax.set_ylabel(names[j])
 
 
-def plot_plan(obstacle_map, result, margin=0.0, start_w=None, goal_w=None, title=None):
+def plot_plan(obstacle_map, result, margin=0.0, start_w=None, goal_w=None, title=None,
+              flown_w=None):
     """Draw a planning result like the paper's Fig. 4: 3-D view, top view and side view.
 
     Obstacles are red (dotted outlines: grown by ``margin``), the planner's tree green, the
@@ -107,6 +112,8 @@ def plot_plan(obstacle_map, result, margin=0.0, start_w=None, goal_w=None, title
         Start and goal [m; world ENU] (default: the ends of ``result.raw_path``).
     title : str, optional
         Figure title (default: map, planner and lengths).
+    flown_w : array_like (N, 3), optional
+        The trajectory actually flown [m; world ENU], drawn dashed black (paper's Fig. 4).
 
     Returns
     -------
@@ -117,12 +124,13 @@ def plot_plan(obstacle_map, result, margin=0.0, start_w=None, goal_w=None, title
     fig = plt.figure(figsize=(15, 5.6))
     grid = fig.add_gridspec(1, 3, width_ratios=[1.35, 1, 1])
     ax3 = fig.add_subplot(grid[0], projection='3d')
-    _draw_3d(ax3, obstacle_map, result, start, goal)
+    flown = None if flown_w is None else np.asarray(flown_w, dtype=float).reshape(-1, 3)
+    _draw_3d(ax3, obstacle_map, result, start, goal, flown)
     ax_top = fig.add_subplot(grid[1])
-    _draw_plane(ax_top, obstacle_map, result, start, goal, (0, 1), margin)
+    _draw_plane(ax_top, obstacle_map, result, start, goal, (0, 1), margin, flown)
     ax_top.set_title('top view')
     ax_side = fig.add_subplot(grid[2])
-    _draw_plane(ax_side, obstacle_map, result, start, goal, (1, 2), margin)
+    _draw_plane(ax_side, obstacle_map, result, start, goal, (1, 2), margin, flown)
     ax_side.set_title('side view (looking west)')
     handles = [plt.Line2D([], [], color=TREE, linewidth=1, label=f'{result.planner} tree'),
                plt.Line2D([], [], color=RAW, linewidth=1.6, label=(
@@ -135,7 +143,9 @@ def plot_plan(obstacle_map, result, margin=0.0, start_w=None, goal_w=None, title
                plt.Line2D([], [], marker='*', linestyle='', color='magenta',
                           markeredgecolor='k', markersize=12,
                           label='goal ({:g}, {:g}, {:g})'.format(*goal))]
-    fig.legend(handles=handles, loc='lower center', ncol=5, frameon=False, fontsize=9)
+    if flown is not None:
+        handles.append(plt.Line2D([], [], color='k', linestyle='--', label='flown'))
+    fig.legend(handles=handles, loc='lower center', ncol=len(handles), frameon=False, fontsize=9)
     if title is None:
         status = (f'{result.length:.1f} m after shortening (raw {result.raw_length:.1f} m)'
                   if result.found else result.reason)

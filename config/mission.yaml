@@ -1,0 +1,12 @@
+# Emergency landing mission (quad_emergency.core.mission). SI units.
+# Speeds along the path come from config/landing.yaml (cruise_speed, descent_speed): the same
+# speeds the energy horizon assumes.
+hold_min: 3.0            # s, hold after the failure is declared, before planning
+hold_max: 10.0           # s, plan at the latest this long after the declaration
+spin_fraction: 0.85      # -, |r| / |r_bar| of the relaxed hover to reach before planning
+touchdown_speed: 0.5     # m/s, setpoint speed of the final vertical leg
+planner: rrtstar         # OMPL planner (rrtstar, informedrrtstar, bitstar, rrtconnect, rrt)
+planner_seed: 0          # OMPL seed
+planner_time: 5.0        # s, cap on one planning query
+margin: 10.0             # m, obstacle inflation of the planner
+approach_height: 10.0    # m, height of the final vertical leg (planner floor clearance)
