@@ -4,6 +4,10 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 OUT    ?= out
+# Small dense matrices only (LQR, trims): BLAS threads cost more than they save, and under
+# load a multithreaded OpenBLAS made one gain-schedule build take 90 s instead of 1.6 s.
+export OPENBLAS_NUM_THREADS ?= 1
+export OMP_NUM_THREADS ?= 1
 
 .PHONY: venv demo test test-fast bench lint clean
 
