@@ -1,8 +1,8 @@
-"""Closed-loop runs of the controllers on dynamics.QuadrotorModel (RK4 at 1 kHz).
+"""Closed-loop runs of the controllers on the simulator (core.sim, RK4 at 1 kHz, no noise).
 
-The loop below is a test helper, not a simulator: rotor commands are held between controller
-samples, a failed rotor is commanded to 0 from ``t_fail`` on (it spins down with the motor
-lag), and the controller learns of it ``delay`` seconds later.
+The helper below drives :class:`~quad_emergency.core.sim.Simulator` with perfect sensors: the
+controller's commands are held between its samples, a failed rotor stops at ``t_fail``
+(spinning down with the motor lag), and the controller learns of it ``delay`` seconds later.
 """
 
 import math
@@ -13,10 +13,10 @@ import pytest
 from quad_emergency.core.control import (
     FAULT_TOLERANT, NOMINAL, ControlDesignError, ControllerConfig, FaultTolerantConfig,
     FlightController)
-from quad_emergency.core.dynamics import OMEGA, POS, QUAT, QuadrotorModel, VEL, make_state, \
-    rk4_step
+from quad_emergency.core.dynamics import make_state
 from quad_emergency.core.rotation import quat_from_axis_angle
 from quad_emergency.core.signals import OdometrySample
+from quad_emergency.core.sim import Simulator, load_sim_config
 from quad_emergency.core.trim import solve_relaxed_hover
 from quad_emergency.core.vehicle import load_vehicle
 
@@ -30,14 +30,17 @@ def closed_loop(vehicle, ctl, x0, duration, setpoint, failed=None, t_fail=None, 
     ``setpoint`` and ``velocity`` are callables of t; after the declaration the setpoint is
     ``hold_after_failure`` (if given) and the velocity feed-forward stops.
     """
-    model = QuadrotorModel(vehicle)
-    x = x0.copy()
+    still = dict(noise=False, dt=dt, wind=(0.0, 0.0, 0.0), turbulence_std=(0.0, 0.0, 0.0),
+                 gust_amplitude=(0.0, 0.0, 0.0))
+    sim = Simulator(vehicle, load_sim_config().with_overrides(**still), x0)
+    if failed is not None:
+        sim.schedule_failure((failed,), t_fail, decay='lag')
     steps = int(round(duration / dt))
     log = np.zeros((steps + 1, 18))
     declared = False
     for k in range(steps + 1):
-        t = k * dt
-        log[k, 0], log[k, 1:] = t, x
+        t = sim.t
+        log[k, 0], log[k, 1:] = t, sim.state
         if k == steps:
             break
         if failed is not None and not declared and t >= t_fail + delay - 1e-9:
@@ -47,16 +50,8 @@ def closed_loop(vehicle, ctl, x0, duration, setpoint, failed=None, t_fail=None, 
         vff = velocity(t) if velocity is not None and not declared else None
         if declared and hold_after_failure is not None:
             sp = hold_after_failure
-        odom = OdometrySample(t, x[POS].copy(), x[VEL].copy(), x[QUAT].copy(),
-                              x[OMEGA].copy())
-        cmd = np.array(ctl.update(t, odom, sp, vff), dtype=float)
-        if failed is not None and t >= t_fail - 1e-9:
-            cmd[failed - 1] = 0.0
-        x = rk4_step(model, x, dt, cmd)
-        # a motor told to stop stops (the exponential lag alone never reaches 0)
-        stopped = (cmd == 0.0) & (np.abs(x[13:17]) < 1.0)
-        x[13:17][stopped] = 0.0
-        assert np.all(np.isfinite(x)), f'state diverged at t = {t}'
+        sim.step(ctl.update(t, sim.odometry(), sp, vff))
+        assert np.all(np.isfinite(sim.state)), f'state diverged at t = {t}'
     return log
 
 
