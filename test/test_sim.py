@@ -43,7 +43,7 @@ def test_rates_match_wrench_and_omega_dot(vehicle):
         v_air_b = rot.T @ (x[3:6] - wind)
         force, torque, thrust = model.rotors.wrench(x[13:17], x[10:13], v_air_b, eff)
         wdot = model.motor_rate(x[13:17], cmd)
-        omega_dot = model._omega_dot(x[10:13], x[13:17], wdot, torque)
+        omega_dot = model.omega_dot(x[10:13], x[13:17], wdot, torque)
         f_b = np.array(force) - np.array(vehicle.translational_drag) * v_air_b
         acc = rot @ f_b / vehicle.mass + np.array([0.0, 0.0, -vehicle.gravity])
         np.testing.assert_allclose(xdot[3:6], acc, rtol=1e-12, atol=1e-12)

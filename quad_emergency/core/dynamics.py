@@ -99,9 +99,15 @@ class QuadrotorModel:
             Partial-loss factor per rotor.
         """
         _, torque, thrust = self.rotors.wrench(rotor_speed, omega_b, v_air_b, efficiency)
-        return self._omega_dot(omega_b, rotor_speed, rotor_accel, torque), thrust
+        return self.omega_dot(omega_b, rotor_speed, rotor_accel, torque), thrust
 
-    def _omega_dot(self, omega_b, rotor_speed, rotor_accel, torque):
+    def omega_dot(self, omega_b, rotor_speed, rotor_accel, torque):
+        """Return ω̇ [rad/s^2; body FLU] of eq. (rot_motion) for a given rotor ``torque``.
+
+        ``torque`` is the rotors' moment [N m; body FLU] (RotorModel.wrench); the body drag,
+        the rotor-acceleration reaction ``I_p ω̇_i a_i`` and ``ω x H`` are added here. The trim
+        and the linearisation call it with ``rotor_accel = 0``.
+        """
         p, q, r = omega_b
         (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = self._inertia
         hx = i00 * p + i01 * q + i02 * r

@@ -7,6 +7,7 @@ a subclass of :class:`ConfigError` (a ``ValueError``) whose message names what i
 import math
 import os
 
+import numpy as np
 import yaml
 
 
@@ -106,3 +107,21 @@ class Fields:
         if nonnegative and value < 0.0:
             self.fail(key, f'must be >= 0, got {value!r}')
         return value
+
+
+def to_jsonable(value):
+    """Convert numpy scalars/arrays (and NaN/inf) to plain JSON values (NaN -> null)."""
+    if isinstance(value, dict):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return to_jsonable(value.tolist())
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    return value

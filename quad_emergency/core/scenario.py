@@ -62,7 +62,7 @@ import time
 import numpy as np
 
 from .dynamics import make_state
-from .fileio import ConfigError, Fields, load_yaml_mapping
+from .fileio import ConfigError, Fields, load_yaml_mapping, to_jsonable
 from .rotation import quat_from_two_vectors
 from .sim import (DECAY_MODES, SimConfig, SimulationDiverged, Simulator, load_sim_config,
                   nominal_hover_speeds, sim_config_from_mapping)
@@ -560,26 +560,13 @@ def write_outputs(result, out_dir):
     """
     import json
     os.makedirs(out_dir, exist_ok=True)
-    summary = {k: _jsonable(v) for k, v in result.summary.items()}
+    summary = to_jsonable(result.summary)
     with open(os.path.join(out_dir, 'summary.json'), 'w', encoding='utf-8') as f:
         json.dump(summary, f, indent=2)
         f.write('\n')
     np.savetxt(os.path.join(out_dir, 'trajectory.csv'), result.log, delimiter=',',
                fmt='%.9g', header=','.join(TRAJECTORY_COLUMNS), comments='')
     return [os.path.join(out_dir, 'summary.json'), os.path.join(out_dir, 'trajectory.csv')]
-
-
-def _jsonable(value):
-    """Return ``value`` with numpy numbers as Python ones and NaN/inf as None."""
-    if isinstance(value, (list, tuple, np.ndarray)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    return value
 
 
 def default_scenario():

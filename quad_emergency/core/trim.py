@@ -194,7 +194,7 @@ def solve_relaxed_hover(vehicle, failed_rotors=(4,), rho=0.0, tilt=None, guess=N
         omega = (p, q, r)
         rotor = speeds(w_a)
         force, torque, thrust = model.rotors.wrench(rotor, omega)
-        wdot = model._omega_dot(omega, rotor, (0.0,) * 4, torque)
+        wdot = model.omega_dot(omega, rotor, (0.0,) * 4, torque)
         moment = model.inertia_total_b @ np.asarray(wdot)          # N m
         norm = math.sqrt(p * p + q * q + r * r)
         n = np.array(omega) / norm if norm > 0 else np.array([0.0, 0.0, 1.0])
@@ -257,7 +257,7 @@ def _describe(vehicle, model, failed, rho, z, rotor, adjacent, opposite, max_mu)
     norm = math.sqrt(p * p + q * q + r * r)
     sigma = (1.0 if np.dot(force, omega) > 0 else -1.0) / norm
     n = tuple(sigma * c for c in omega)
-    wdot = model._omega_dot(omega, rotor, (0.0,) * 4, torque)
+    wdot = model.omega_dot(omega, rotor, (0.0,) * 4, torque)
     moment = model.inertia_total_b @ np.asarray(wdot)
     w_a = rotor[adjacent[0]]
     residuals = list(moment) + [n[i] - sigma * omega[i] for i in range(3)] + [

@@ -200,7 +200,7 @@ def quasi_trim(vehicle, roles, r, rho=0.0, guess=None, model=None):
         p, q, w_a = z
         rotor = speeds(w_a)
         force, torque, _ = model.rotors.wrench(rotor, (p, q, r))
-        wdot = model._omega_dot((p, q, r), rotor, (0.0,) * 4, torque)
+        wdot = model.omega_dot((p, q, r), rotor, (0.0,) * 4, torque)
         moment = model.inertia_total_b @ np.asarray(wdot)
         n = axis_n(p, q, force)
         return [moment[0], moment[1], (float(np.dot(force, n)) - weight)]
@@ -219,7 +219,7 @@ def quasi_trim(vehicle, roles, r, rho=0.0, guess=None, model=None):
     rotor = speeds(w_a)
     force, torque, thrust = model.rotors.wrench(rotor, (p, q, r))
     n = axis_n(p, q, force)
-    wdot = model._omega_dot((p, q, r), rotor, (0.0,) * 4, torque)
+    wdot = model.omega_dot((p, q, r), rotor, (0.0,) * 4, torque)
     axes = vehicle.thrust_axis_b
     c_o = float(np.dot(axes[o], n)) if o is not None else 0.0
     axis_dot = (float(np.dot(axes[a], n)), float(np.dot(axes[b], n)), c_o)
