@@ -10,3 +10,4 @@ planner_seed: 0          # OMPL seed
 planner_time: 5.0        # s, cap on one planning query
 margin: 10.0             # m, obstacle inflation of the planner
 approach_height: 10.0    # m, height of the final vertical leg (planner floor clearance)
+path_acceleration: 0.5      # m/s^2, limit on the speed changes of the path setpoint

@@ -15,18 +15,30 @@ def _odom(t, pos, r=0.0):
                           np.array([0.0, 0.0, r]))
 
 
-def test_timed_path_respects_speeds():
+def test_timed_path_respects_speeds_and_acceleration():
     pts = [(0, 0, 100), (100, 0, 100), (100, 0, 10), (100, 0, 0)]
     path = TimedPath.from_path(pts, t0=5.0, cruise_speed=5.0, descent_speed=3.0,
-                               last_leg_speed=0.5)
-    # level 100 m at 5 m/s, vertical 90 m at 3 m/s, the last 10 m at 0.5 m/s
-    assert path.times == pytest.approx([0.0, 20.0, 50.0, 70.0])
-    pos, vel = path.sample(5.0 + 10.0)
-    assert pos == pytest.approx([50, 0, 100]) and vel == pytest.approx([5, 0, 0])
-    pos, vel = path.sample(5.0 + 35.0)
-    assert pos == pytest.approx([100, 0, 55]) and vel == pytest.approx([0, 0, -3])
+                               last_leg_speed=0.5, acceleration=0.5)
+    t = np.arange(5.0, 5.0 + path.duration, 0.05)
+    pos, vel = zip(*(path.sample(tk) for tk in t))
+    pos, vel = np.array(pos), np.array(vel)
+    speed = np.linalg.norm(vel, axis=1)
+    assert speed[0] < 0.5 and speed.max() <= 5.0 + 1e-9           # starts from hover
+    level = pos[:, 2] > 100 - 1e-9
+    assert speed[level].max() == pytest.approx(5.0, rel=1e-3)      # reaches cruise
+    sinking = (pos[:, 2] < 95) & (pos[:, 2] > 15)
+    assert np.all(-vel[sinking, 2] <= 3.0 + 1e-9)                  # descent-rate cap
+    assert np.all(speed[pos[:, 2] < 9.99] <= 0.5 + 1e-9)           # last leg
+    accel = np.abs(np.diff(speed)) / 0.05
+    assert accel.max() <= 0.5 * 1.05 + 1e-9                        # sampled, so 5 % slack
+    # the 90 deg corner at (100, 0, 100) is taken at (1 + cos 90 deg) / 2 * 5 = 2.5 m/s at most
+    corner = np.argmin(np.linalg.norm(pos - [100, 0, 100], axis=1))
+    assert speed[corner] <= 2.5 + 0.1
     assert path.sample(0.0)[0] == pytest.approx(pts[0])
-    assert path.sample(1e3)[1] == pytest.approx([0, 0, 0])
+    assert path.sample(1e4)[0] == pytest.approx(pts[-1])
+    assert path.sample(1e4)[1] == pytest.approx([0, 0, 0])
+    # at least as long as flying each segment at its cap
+    assert path.duration > 100 / 5 + 90 / 3 + 10 / 0.5
 
 
 def test_guidance_holds_then_plans_after_spin_up(vehicle):

@@ -323,9 +323,12 @@ def summarize(results, wall, quick):
         lines.append(md_table(head, _latency_table(results, (kind,), kind == 'latency-pair')))
         if kind == 'latency-esc':
             agree = sum(1 for r in rs if r['decision'] and r['decision']['esc_agrees'])
+            silent = sum(1 for r in rs if r['decision'] and r['decision']['esc_agrees'] is None)
             via = sum(1 for r in rs if r['decision'] and r['decision']['channel'] == 'imu+esc')
-            lines.append(f'\nESC telemetry agreed with the IMU decision in {agree} of {len(rs)} '
-                         f'runs; {via} decisions used the lowered (ESC-confirmed) threshold.')
+            lines.append(f'\nAt the decision ESC telemetry flagged the same rotor in {agree} of '
+                         f'{len(rs)} runs, nothing yet in {silent}, another rotor in '
+                         f'{len(rs) - agree - silent}; {via} decisions used the lowered '
+                         f'(ESC-confirmed) threshold.')
         if kind == 'latency-pair':
             modes = {}
             for r in rs:

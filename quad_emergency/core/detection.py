@@ -698,7 +698,8 @@ class Decision:
     ('instant', 'lag' or 'level'); window : its length [s]; statistic : its GLR g; margin :
     g minus the best other rotor set's g; loss_fraction : estimated A; confidence : posterior
     in [0, 1]; channel : 'imu' or 'imu+esc' (ESC flag lowered the threshold); esc_agrees :
-    True/False when telemetry was present at the decision, None without.
+    True/False when ESC telemetry flagged rotors at the decision (the same / others), None
+    without telemetry or before it flags anything.
     """
 
     rotors: tuple
@@ -1141,8 +1142,8 @@ class RotorFailureDetector:
         lead = np.clip(g_iso[r, h] - best_any, 0.0, 1400.0)
         odds = float(np.sum(np.exp(-0.5 * lead) * self._prior_odds[h]))
         odds += math.exp(-0.5 * min(g[r, h], 1400.0))
-        esc_agrees = None
-        if self._esc_seen:
+        esc_agrees = None                 # no telemetry, or it flags nothing (yet)
+        if self._esc_seen and self._esc_flag:
             esc_agrees = self._esc_flag == self.hypotheses[h]
             odds *= c.confirm_isolation_error if esc_agrees else 1.0 / c.confirm_isolation_error
         mode, window = rows[r]

@@ -14,10 +14,11 @@ least ``hold_min`` after the declaration (the spin-up takes I_zz / beta ~ 2 s pe
 at ``hold_max`` whatever the spin. The landing spot comes from
 :class:`~quad_emergency.core.landing.LandingSiteMap` (built once per map) within the energy
 horizon of the relaxed-hover power; the path from :class:`~quad_emergency.core.planning.Planner`
-(RRT* "until found", taut shortening). The path is flown with a trapezoid-free, piecewise
-constant speed: ``cruise_speed`` along each segment, limited so that the descent rate stays
-below ``descent_speed`` (both from config/landing.yaml, the speeds the energy horizon assumed),
-and the last, vertical leg from ``approach_height`` at ``touchdown_speed``. A failure of the
+(RRT* "until found", taut shortening). The path is flown with a
+speed profile (:class:`TimedPath`): ``cruise_speed`` along each segment, slower where the
+descent rate would exceed ``descent_speed`` (both from config/landing.yaml, the speeds the
+energy horizon assumed) and at corners, the last, vertical leg from ``approach_height`` at
+``touchdown_speed``, and speed changes limited to ``path_acceleration``. A failure of the
 landing search or the planner is not fatal: the vehicle then descends where it is, and
 :attr:`EmergencyGuidance.events` records why.
 
@@ -57,6 +58,7 @@ class MissionConfig:
     planner_time: float = 5.0         # [s] cap on one planning query
     margin: float = 10.0              # [m] obstacle inflation of the planner
     approach_height: float = 10.0     # [m] height of the final vertical leg (planner floor)
+    path_acceleration: float = 0.5    # [m/s^2] limit on the setpoint's speed changes
 
 
 _KEYS = tuple(MissionConfig.__dataclass_fields__)
@@ -101,28 +103,62 @@ def load_mission_config(path=None):
 
 @dataclass(frozen=True)
 class TimedPath:
-    """A polyline flown at piecewise-constant speed (positions [m; world ENU], times [s])."""
+    """A polyline with a speed profile (positions [m; world ENU], times [s]).
 
-    points: np.ndarray     # (N, 3)
-    times: np.ndarray      # (N,) arrival time at each point, from 0
+    Built by :meth:`from_path` on vertices every ``spacing`` metres, so that between two
+    samples the speed is linear in time and the acceleration bounded.
+    """
+
+    points: np.ndarray     # (N, 3) dense samples of the path
+    times: np.ndarray      # (N,) arrival time at each sample, from 0
     t0: float              # [s] start time
+    speeds: np.ndarray = None   # (N,) [m/s] speed at each sample (linear in time between)
 
     @classmethod
-    def from_path(cls, points, t0, cruise_speed, descent_speed, last_leg_speed):
-        """Time ``points``: ``cruise_speed`` with descent rate <= ``descent_speed``; the last
-        segment at ``last_leg_speed``."""
+    def from_path(cls, points, t0, cruise_speed, descent_speed, last_leg_speed,
+                  acceleration=0.5, spacing=1.0, start_speed=0.0):
+        """Time ``points`` with speed caps, corner slow-downs and an acceleration limit.
+
+        Each segment is flown at ``cruise_speed`` at most, slower where its descent rate would
+        exceed ``descent_speed``; the last segment (the vertical leg down to the ground) at
+        ``last_leg_speed``. At a vertex turning by ``theta`` the speed is at most
+        ``cruise_speed (1 + cos theta) / 2`` (at least ``last_leg_speed``). A forward and a
+        backward pass over the samples limit ``|dv/dt|`` to ``acceleration`` [m/s^2], starting
+        from ``start_speed`` (the vehicle hovers when the path is handed over).
+        """
+        from .planning import densify
         pts = np.asarray(points, dtype=float).reshape(-1, 3)
         seg = np.diff(pts, axis=0)
         length = np.linalg.norm(seg, axis=1)
-        speed = np.full(len(seg), float(cruise_speed))
+        keep = length > 1e-9
+        pts = np.vstack([pts[:1], pts[1:][keep]])
+        seg, length = seg[keep], length[keep]
+        if len(seg) == 0:
+            return cls(pts[:1].copy(), np.zeros(1), float(t0), np.zeros(1))
+        cap = np.full(len(seg), float(cruise_speed))
         sink = np.maximum(-seg[:, 2], 0.0)
         steep = sink > 0.0
-        speed[steep] = np.minimum(speed[steep],
-                                  descent_speed * length[steep] / sink[steep])
-        if len(seg):
-            speed[-1] = last_leg_speed
-        dt = np.divide(length, speed, out=np.zeros_like(length), where=length > 0)
-        return cls(pts, np.concatenate([[0.0], np.cumsum(dt)]), float(t0))
+        cap[steep] = np.minimum(cap[steep], descent_speed * length[steep] / sink[steep])
+        cap[-1] = last_leg_speed
+        dense, speed = [pts[:1]], [float(start_speed)]
+        for i, (a, b) in enumerate(zip(pts[:-1], pts[1:])):
+            piece = densify([a, b], spacing)[1:]
+            dense.append(piece)
+            speed += [cap[i]] * len(piece)
+            if i + 1 < len(seg):                     # corner at vertex i + 1
+                u, w = seg[i] / length[i], seg[i + 1] / length[i + 1]
+                corner = cruise_speed * (1.0 + float(np.clip(u @ w, -1.0, 1.0))) / 2.0
+                speed[-1] = min(speed[-1], cap[i + 1], max(corner, last_leg_speed))
+        dense = np.vstack(dense)
+        v = np.array(speed)
+        ds = np.linalg.norm(np.diff(dense, axis=0), axis=1)
+        for k in range(1, len(v)):                   # accelerate at most ``acceleration``
+            v[k] = min(v[k], math.sqrt(v[k - 1] ** 2 + 2.0 * acceleration * ds[k - 1]))
+        for k in range(len(v) - 2, 0, -1):           # brake in time for every cap ahead
+            v[k] = min(v[k], math.sqrt(v[k + 1] ** 2 + 2.0 * acceleration * ds[k]))
+        v = np.maximum(v, 1e-3)
+        mean = (v[:-1] + v[1:]) / 2.0
+        return cls(dense, np.concatenate([[0.0], np.cumsum(ds / mean)]), float(t0), v)
 
     @property
     def duration(self):
@@ -133,15 +169,19 @@ class TimedPath:
         """Return (position [m], velocity [m/s]) at absolute time ``t`` [s]; past the end,
         the last point with zero velocity."""
         tau = t - self.t0
-        if tau <= 0.0:
+        if tau <= 0.0 or len(self.times) < 2:
             return self.points[0].copy(), np.zeros(3)
         if tau >= self.times[-1]:
             return self.points[-1].copy(), np.zeros(3)
         i = int(np.searchsorted(self.times, tau, side='right')) - 1
         span = self.times[i + 1] - self.times[i]
         a, b = self.points[i], self.points[i + 1]
-        u = (tau - self.times[i]) / span
-        return a + u * (b - a), (b - a) / span
+        v0, v1 = self.speeds[i], self.speeds[i + 1]
+        accel = (v1 - v0) / span              # constant between samples
+        dt = tau - self.times[i]
+        along = v0 * dt + 0.5 * accel * dt * dt
+        direction = (b - a) / np.linalg.norm(b - a)
+        return a + along * direction, (v0 + accel * dt) * direction
 
 
 class EmergencyGuidance:
@@ -283,7 +323,8 @@ class EmergencyGuidance:
             points = np.array([here, [here[0], here[1], self.ground_z]])
         self.path = TimedPath.from_path(points, t, self.landing.cruise_speed,
                                         self.landing.descent_speed,
-                                        self.config.touchdown_speed)
+                                        self.config.touchdown_speed,
+                                        self.config.path_acceleration)
         self.phase = FOLLOW
 
     def report(self):
