@@ -364,3 +364,25 @@ def test_runner_switches_the_controller_on_the_detector_decision(vehicle):
     assert 0.0 < s['fault_detected_at'] - s['fault_injected_at'] <= LATENCY_GOAL
     assert controller.failed_rotors == (4,) and controller.mode == 'fault_tolerant'
     assert controller.failure_declared_at == pytest.approx(det.decision.t)
+
+
+# -- long runs ------------------------------------------------------------------------------------
+@pytest.mark.slow
+def test_latency_goal_over_conditions_and_seeds(vehicle, controller_config):
+    lat, wrong = [], []
+    for condition in ('hover', 'cruise', 'manoeuvre', 'gusts'):
+        for rotor in (1, 2, 3, 4):
+            for seed in (5, 6, 7):
+                det, res = fly(vehicle, controller_config, condition, failed=(rotor,),
+                               seed=seed, failure_time=1.0 + 0.07 * seed)
+                if det.decision is not None and det.decision.rotors != (rotor,):
+                    wrong.append((condition, rotor, seed, det.decision.rotors))
+                lat.append(latency(det, res))
+    assert not wrong
+    assert statistics.median(lat) <= LATENCY_GOAL and max(lat) <= LATENCY_MAX, lat
+
+
+@pytest.mark.slow
+def test_no_alarm_in_a_minute_of_aggressive_flight(vehicle, controller_config):
+    det, _ = fly(vehicle, controller_config, 'mixed', seed=21, duration=60.0)
+    assert det.decision is None and det.gaps == 0

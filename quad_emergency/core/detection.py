@@ -17,22 +17,23 @@ the signature of a lost rotor (docs/detection.md has the derivation and the numb
     and left to the baseline).
 
 * Hypotheses ``H_h``: rotor set ``h`` (1, 2, 3, 4, and 1+3, 2+4) lost, with a spin-down
-  ``mode``: ``instant`` (thrust gone at once: a step in acceleration) or ``lag`` (the rotor
-  spins down with the motor time constant: thrust ``~ exp(-2 t / T_m)``, plus the rotor's
-  angular momentum handed to the body). The signature of each (the change of the predicted
-  angular and linear acceleration when the rotors of ``h`` make nothing) comes from the model at
-  the current state.
+  ``mode``: ``instant`` (thrust gone at once) or ``lag`` (the rotor coasts down with the motor
+  time constant: thrust ``~ exp(-2 t / T_m)``, and its angular momentum goes into the body).
+  Each hypothesis's *template* -- the residual it would leave, sample by sample -- is built
+  from the history of every rotor's predicted contribution (:class:`TemplateBank`), so it
+  follows the commands a not-yet-informed controller keeps sending to the dead rotor.
 
-* Test: for each newest window of ``N`` samples (``change_windows``) a least-squares fit of the
-  fault shape on top of a baseline (offset + trend over ``reference_window``) gives a parameter
-  vector ``z`` with covariance ``V`` from the sensor noise (plus a model-error floor). The
-  generalised likelihood ratio of ``H_h`` with unknown amplitude ``A`` (the lost fraction,
-  ``A = 1`` for a full loss) is ``g = (s' V^-1 z)^2 / (s' V^-1 s)``: chi^2 with one degree of
-  freedom without a fault, whatever the window. A rotor is declared when ``g`` passes the
-  threshold derived from the false-alarm budget, ``A`` is plausible, the signature explains the
-  residual (goodness of fit), and every other rotor set is ``isolation`` behind (posterior odds).
-  ``level_windows`` add a test of the absolute angular residual (a fault that began during an
-  IMU dropout has no "change" left to see).
+* Test (:class:`TemplateBank`): for each onset window of ``N`` samples (``change_windows``),
+  each channel's template amplitude is fitted on top of a baseline (offset + trend over the
+  buffer), with its variance from the sensor noise plus a model-error floor; the channels
+  combine into the generalised likelihood ratio ``g`` of a common amplitude ``A`` (the lost
+  fraction, 1 for a full loss): chi^2 with one degree of freedom without a fault. A rotor set
+  is declared when ``g`` passes the threshold derived from the false-alarm budget
+  (:func:`derive_thresholds`), ``A`` is plausible, the channels agree (goodness of fit), and
+  the set leads every rival in the data-space likelihood ratio by the isolation margin.
+  ``level_windows`` (:class:`TestBank`) test the absolute residual (a fault that began during an
+  IMU dropout has no "change" left to see); the same bank's fixed-shape chi^2 screens samples
+  that are nowhere near a decision.
 
 * ESC telemetry, when given, is a second independent channel: a rotor turning well below its
   predicted speed is *flagged*; a flag lowers the IMU threshold for that rotor set
@@ -320,7 +321,7 @@ def fault_shapes(mode, t, motor_time_constant):
 
 
 class TestBank:
-    """All test windows as fixed linear estimators over one residual buffer.
+    """Fixed-shape linear estimators over the residual buffer: the screen and the level test.
 
     The buffer holds ``size`` samples (oldest first) of the integrated angular residual ``D``
     and of the linear residual ``e``. Each *row* is one window of one mode: ``instant`` and
