@@ -127,7 +127,7 @@ def test_failure_metrics_follow_their_definitions(vehicle):
         def update(self, t, odom, setpoint_w, velocity_w=None):
             return np.zeros(4) if self.declared else np.array(speeds)
 
-    from quad_emergency.core.sim import nominal_hover_speeds
+    from quad_emergency.core.trim import nominal_hover_speeds
     speeds = nominal_hover_speeds(vehicle)
     sc = Scenario(duration=1.5, start=(0.0, 0.0, 50.0), failed_rotor=(4,), failure_time=0.5,
                   detection='oracle', detection_delay=0.05)
@@ -197,7 +197,7 @@ def test_a_detector_plugs_in_between_sensors_and_declare_failure(vehicle):
         def update(self, t, odom, setpoint_w, velocity_w=None):
             return np.array(speeds)
 
-    from quad_emergency.core.sim import nominal_hover_speeds
+    from quad_emergency.core.trim import nominal_hover_speeds
     speeds = nominal_hover_speeds(vehicle)
     sc = Scenario(duration=0.5, start=(0.0, 0.0, 50.0), failed_rotor=(4,), failure_time=0.2,
                   failure_decay='instant', detection='detector', noise=False)

@@ -9,7 +9,8 @@ import time
 
 from ..core.dynamics import QuadrotorModel, make_state
 from ..core.scenario import load_scenario, run_scenario
-from ..core.sim import SimConfig, Simulator, nominal_hover_speeds
+from ..core.sim import SimConfig, Simulator
+from ..core.trim import nominal_hover_speeds
 from ..core.trim import solve_relaxed_hover
 from ..core.vehicle import load_vehicle
 from .timing import md_table

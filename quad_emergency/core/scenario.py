@@ -65,9 +65,9 @@ from .dynamics import make_state
 from .fileio import ConfigError, Fields, load_yaml_mapping, to_jsonable
 from .rotation import quat_from_two_vectors
 from .sim import (DECAY_MODES, SimConfig, SimulationDiverged, Simulator, load_sim_config,
-                  nominal_hover_speeds, sim_config_from_mapping)
+                  sim_config_from_mapping)
 from .signals import RotorSpeeds
-from .trim import solve_relaxed_hover
+from .trim import nominal_hover_speeds, solve_relaxed_hover
 
 TRAJECTORY_COLUMNS = ('t', 'x', 'y', 'z', 'vx', 'vy', 'vz', 'qw', 'qx', 'qy', 'qz',
                       'p', 'q', 'r', 'w1', 'w2', 'w3', 'w4')

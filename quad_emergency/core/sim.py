@@ -33,11 +33,11 @@ import math
 import os
 
 import numpy as np
-from scipy import optimize
 
 from .dynamics import STATE_SIZE, QuadrotorModel, make_state
 from .fileio import ConfigError, Fields, load_yaml_mapping
 from .signals import ImuSample, OdometrySample, RotorSpeeds
+from .trim import nominal_hover_speeds  # noqa: F401 - re-exported: the hover trim lives in trim
 
 DECAY_MODES = ('lag', 'instant')
 _EPS_T = 1e-9     # [s] tolerance when comparing times (sample ticks, event times)
@@ -239,38 +239,6 @@ class _Ticker:
         j = math.floor((t - self._t0) / self._period + 1e-6) + 1
         self._next = self._t0 + j * self._period
         return True
-
-
-def nominal_hover_speeds(vehicle):
-    """Return the signed rotor speeds [rad/s] of the level 4-rotor hover (r = 0, no wind).
-
-    Solves ``f_z = m g`` and zero body moments (eq. (rot_motion) at rest) for the four speeds
-    with MINPACK, starting from equal thrusts.
-
-    Raises
-    ------
-    ValueError
-        If no hover is found or the horizontal force does not vanish (asymmetric tilts).
-    """
-    model = QuadrotorModel(vehicle)
-    rotors = model.rotors
-    f0 = vehicle.weight / float(np.sum(vehicle.thrust_axis_b[:, 2]))
-    w0 = [rotors.speed_for_thrust(f0, i, 0.0) for i in range(4)]
-    spin = vehicle.spin
-
-    def residual(z):
-        speeds = [spin[i] * abs(z[i]) for i in range(4)]
-        force, torque, _ = rotors.wrench(speeds, (0.0, 0.0, 0.0))
-        return [force[2] - vehicle.weight, torque[0], torque[1], torque[2]]
-
-    sol = optimize.root(residual, np.abs(w0), method='hybr', options={'xtol': 1e-13})
-    speeds = tuple(float(spin[i] * abs(sol.x[i])) for i in range(4))
-    force, torque, _ = rotors.wrench(speeds, (0.0, 0.0, 0.0))
-    res = max(abs(force[0]), abs(force[1]), abs(force[2] - vehicle.weight), *map(abs, torque))
-    if not sol.success or res > 1e-8 * vehicle.weight:
-        raise ValueError(f'no level 4-rotor hover for this vehicle (residual {res:.2e} N or '
-                         f'N m; asymmetric rotor tilts leave a horizontal force)')
-    return speeds
 
 
 class Simulator:

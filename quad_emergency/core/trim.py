@@ -456,3 +456,34 @@ def sensitivity(vehicle, failed_rotors=(4,), rho=0.0, parameters=SENSITIVITY_PAR
                      'yaw_rate': math.log(r_hi / r_lo) / span,
                      'rotor_speed': math.log(w_hi / w_lo) / span}
     return out
+
+
+def nominal_hover_speeds(vehicle):
+    """Return the signed rotor speeds [rad/s] of the level 4-rotor hover (r = 0, no wind).
+
+    Solves ``f_z = m g`` and zero body moments (eq. (rot_motion) at rest) for the four speeds
+    with MINPACK, starting from equal thrusts.
+
+    Raises
+    ------
+    ValueError
+        If no hover is found or the horizontal force does not vanish (asymmetric tilts).
+    """
+    rotors = QuadrotorModel(vehicle).rotors
+    f0 = vehicle.weight / float(np.sum(vehicle.thrust_axis_b[:, 2]))
+    w0 = [rotors.speed_for_thrust(f0, i, 0.0) for i in range(4)]
+    spin = vehicle.spin
+
+    def residual(z):
+        speeds = [spin[i] * abs(z[i]) for i in range(4)]
+        force, torque, _ = rotors.wrench(speeds, (0.0, 0.0, 0.0))
+        return [force[2] - vehicle.weight, torque[0], torque[1], torque[2]]
+
+    sol = optimize.root(residual, np.abs(w0), method='hybr', options={'xtol': 1e-13})
+    speeds = tuple(float(spin[i] * abs(sol.x[i])) for i in range(4))
+    force, torque, _ = rotors.wrench(speeds, (0.0, 0.0, 0.0))
+    res = max(abs(force[0]), abs(force[1]), abs(force[2] - vehicle.weight), *map(abs, torque))
+    if not sol.success or res > 1e-8 * vehicle.weight:
+        raise ValueError(f'no level 4-rotor hover for this vehicle (residual {res:.2e} N or '
+                         f'N m; asymmetric rotor tilts leave a horizontal force)')
+    return speeds
