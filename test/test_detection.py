@@ -17,7 +17,8 @@ from quad_emergency.core.detection import (DetectionConfig, DetectionConfigError
                                            load_detection_config)
 from quad_emergency.core.scenario import run_scenario
 from quad_emergency.core.signals import ImuSample, RotorSpeeds
-from quad_emergency.core.sim import SimConfig, Simulator, nominal_hover_speeds
+from quad_emergency.core.sim import SimConfig, Simulator
+from quad_emergency.core.trim import nominal_hover_speeds
 from quad_emergency.core.dynamics import make_state
 
 LATENCY_GOAL = 0.015     # [s] median goal of an instant stop (issue 5)

@@ -9,8 +9,8 @@ import pytest
 from quad_emergency.core.dynamics import QuadrotorModel, make_state, rk4_step
 from quad_emergency.core.rotation import quat_from_two_vectors, quat_to_rotmat
 from quad_emergency.core.sim import (SimConfig, SimConfigError, Simulator, load_sim_config,
-                                     nominal_hover_speeds, sim_config_from_mapping)
-from quad_emergency.core.trim import solve_relaxed_hover
+                                     sim_config_from_mapping)
+from quad_emergency.core.trim import nominal_hover_speeds, solve_relaxed_hover
 
 QUIET = SimConfig(noise=False)
 

@@ -25,6 +25,10 @@ import time
 
 import numpy as np
 
+from ..core.control import FlightController, load_controller_config
+from ..core.detection import RotorFailureDetector, load_detection_config
+from ..core.scenario import Scenario, run_scenario
+from ..core.vehicle import load_vehicle
 from .timing import md_table
 
 TITLE = 'Rotor-failure detection and isolation'
@@ -100,7 +104,6 @@ def make_run(condition, seed, failed=(), failure_time=1.0, decay='instant', dura
     the failure time; ``mixed`` (long nominal flights): the manoeuvre in that wind and
     turbulence, with the gust at a seeded random time.
     """
-    from ..core.scenario import Scenario
     kw = dict(name=f'{condition}-{seed}', start=START, noise=True, seed=seed,
               detection=detection, detection_delay=0.0, log_rate=100.0,
               duration=duration if duration is not None else failure_time + RUN_AFTER)
@@ -152,20 +155,16 @@ _WORKER = {}
 def _context(need_schedules):
     """Return the worker's vehicle, controller config and (once built) gain schedules."""
     if 'vehicle' not in _WORKER:
-        from ..core.control import load_controller_config
-        from ..core.vehicle import load_vehicle
         _WORKER['vehicle'] = load_vehicle()
         _WORKER['config'] = load_controller_config()
         _WORKER['schedules'] = {}
     if need_schedules and not _WORKER['schedules']:
-        from ..core.control import FlightController
         _WORKER['schedules'] = FlightController(_WORKER['vehicle'], _WORKER['config']).schedules
     return _WORKER['vehicle'], _WORKER['config'], _WORKER['schedules']
 
 
 def controller_for(vehicle, config, schedules, manoeuvre, seed):
     """Return a FlightController (wrapped for a manoeuvre) sharing prebuilt schedules."""
-    from ..core.control import FlightController
     if not schedules:
         config = replace(config, precompute_failures=())
     inner = FlightController(vehicle, config, schedules=schedules)
@@ -174,8 +173,6 @@ def controller_for(vehicle, config, schedules, manoeuvre, seed):
 
 def run_one(job):
     """Run one benchmark job (a dict); return a dict of results."""
-    from ..core.detection import RotorFailureDetector
-    from ..core.scenario import run_scenario
     kind = job['kind']
     landing = kind == 'landing'
     vehicle, config, schedules = _context(landing)
@@ -427,8 +424,6 @@ class _Recorder:
 
 def _traced_run(rotors, decay, noise, seed=0, failure_time=1.0, after=0.06):
     """Run a hover failure with a recording detector; return (detector, recorder, result)."""
-    from ..core.detection import RotorFailureDetector, load_detection_config
-    from ..core.scenario import run_scenario
     vehicle, config, schedules = _context(False)
     scenario, _ = make_run('hover', seed, rotors, failure_time, decay, failure_time + after)
     scenario = scenario.with_overrides(noise=noise)
@@ -534,8 +529,6 @@ def figures(results, img_dir):
 
 
 def _threshold():
-    from ..core.detection import RotorFailureDetector
-    from ..core.vehicle import load_vehicle
     return RotorFailureDetector(load_vehicle()).thresholds.detect
 
 

@@ -31,7 +31,7 @@ the signature of a lost rotor (docs/detection.md has the derivation and the numb
   is declared when ``g`` passes the threshold derived from the false-alarm budget
   (:func:`derive_thresholds`), ``A`` is plausible, the channels agree (goodness of fit), and
   the set leads every rival in the data-space likelihood ratio by the isolation margin.
-  ``level_windows`` (:class:`TestBank`) test the absolute residual (a fault that began during an
+  ``level_windows`` (:class:`ShapeBank`) test the absolute residual (a fault that began during an
   IMU dropout has no "change" left to see); the same bank's fixed-shape chi^2 screens samples
   that are nowhere near a decision.
 
@@ -320,7 +320,7 @@ def fault_shapes(mode, t, motor_time_constant):
     raise ValueError(f'unknown decay mode {mode!r}')
 
 
-class TestBank:
+class ShapeBank:
     """Fixed-shape linear estimators over the residual buffer: the screen and the level test.
 
     The buffer holds ``size`` samples (oldest first) of the integrated angular residual ``D``
@@ -767,7 +767,7 @@ class RotorFailureDetector:
         # pair_prior as likely, every other set equally likely
         self._prior_odds = np.array([[0.0 if j == i else (config.pair_prior if not self._rivals[
             i, j] else 1.0) for j in range(len(sets))] for i in range(len(sets))])
-        self.bank = TestBank(config, vehicle.motor_time_constant)
+        self.bank = ShapeBank(config, vehicle.motor_time_constant)
         self.buffer_size = self.bank.size
         self.thresholds = derive_thresholds(config, self.bank.n_rows, len(self.hypotheses),
                                             self.bank.params_per_mode)
@@ -1210,6 +1210,6 @@ class RotorFailureDetector:
 __all__ = [
     'DECAY_MODES', 'Decision', 'DetectionConfig', 'DetectionConfigError',
     'DetectorInputWarning', 'PAIR_HYPOTHESES', 'RotorFailureDetector', 'SINGLE_HYPOTHESES',
-    'TestBank', 'Thresholds', 'derive_thresholds', 'detection_config_from_mapping',
+    'ShapeBank', 'Thresholds', 'derive_thresholds', 'detection_config_from_mapping',
     'fault_shapes', 'load_detection_config',
 ]

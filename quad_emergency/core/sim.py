@@ -37,7 +37,6 @@ import numpy as np
 from .dynamics import STATE_SIZE, QuadrotorModel, make_state
 from .fileio import ConfigError, Fields, load_yaml_mapping
 from .signals import ImuSample, OdometrySample, RotorSpeeds
-from .trim import nominal_hover_speeds  # noqa: F401 - re-exported: the hover trim lives in trim
 
 DECAY_MODES = ('lag', 'instant')
 _EPS_T = 1e-9     # [s] tolerance when comparing times (sample ticks, event times)
