@@ -177,16 +177,13 @@ def _validate(c):
     if c.min_loss_fraction >= c.max_loss_fraction:
         f.fail('min_loss_fraction', f'{c.min_loss_fraction!r} must be below '
                                     f'max_loss_fraction {c.max_loss_fraction!r}')
-    if not isinstance(c.detect_pairs, bool):
-        f.fail('detect_pairs', f'expected true or false, got {c.detect_pairs!r}')
+    f.boolean('detect_pairs')
     modes = c.decay_modes
     if not isinstance(modes, (list, tuple)) or not modes or len(set(modes)) != len(modes) \
             or any(m not in DECAY_MODES for m in modes):
         f.fail('decay_modes', f'expected a non-empty list of distinct entries of '
                               f'{", ".join(DECAY_MODES)}, got {modes!r}')
-    if isinstance(c.esc_samples, bool) or not isinstance(c.esc_samples, int) \
-            or c.esc_samples < 1:
-        f.fail('esc_samples', f'expected an integer >= 1, got {c.esc_samples!r}')
+    f.integer('esc_samples', minimum=1)
 
 
 def detection_config_from_mapping(data, where='detection', base=None):

@@ -89,6 +89,22 @@ class Fields:
         return tuple(self._check_real(f'{key}[{i}]', v, positive, nonnegative)
                      for i, v in enumerate(value))
 
+    def integer(self, key, default=None, *, minimum=None):
+        """Return ``data[key]`` as an int (bools, floats and strings are errors)."""
+        value = self.data.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.fail(key, f'expected an integer, got {type(value).__name__} {value!r}')
+        if minimum is not None and value < minimum:
+            self.fail(key, f'expected an integer >= {minimum}, got {value!r}')
+        return value
+
+    def boolean(self, key, default=None):
+        """Return ``data[key]`` as a bool (``true``/``false`` in YAML; 0/1 are errors)."""
+        value = self.data.get(key, default)
+        if not isinstance(value, bool):
+            self.fail(key, f'expected true or false, got {value!r}')
+        return value
+
     def text(self, key, default=None):
         """Return ``data[key]`` as a non-empty string."""
         value = self.data.get(key, default)

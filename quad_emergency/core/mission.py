@@ -75,10 +75,7 @@ def mission_config_from_mapping(data, where='mission'):
         if key == 'planner':
             values[key] = f.text(key)
         elif key == 'planner_seed':
-            seed = data[key]
-            if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-                f.fail(key, f'expected an integer >= 0, got {seed!r}')
-            values[key] = seed
+            values[key] = f.integer(key, minimum=0)
         elif key in ('margin',):
             values[key] = f.real(key, nonnegative=True)
         else:

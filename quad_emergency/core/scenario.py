@@ -181,11 +181,10 @@ def _validate_scenario(s):
                                f'{s.failure_time!r}')
     if s.goal is not None and any(s.cruise_velocity):
         f.fail('goal', 'give either goal or cruise_velocity, not both')
-    if s.noise is not None and not isinstance(s.noise, bool):
-        f.fail('noise', f'expected true, false or null, got {s.noise!r}')
-    if s.seed is not None and (isinstance(s.seed, bool) or not isinstance(s.seed, int)
-                               or s.seed < 0):
-        f.fail('seed', f'expected an integer >= 0 or null, got {s.seed!r}')
+    if s.noise is not None:
+        f.boolean('noise')
+    if s.seed is not None:
+        f.integer('seed', minimum=0)
     for key in ('controller_config', 'map'):
         if getattr(s, key) is not None:
             f.text(key)

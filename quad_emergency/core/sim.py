@@ -114,13 +114,11 @@ def _validate(c):
         if getattr(c, key) * c.dt > 1.0 + 1e-9:
             f.fail(key, f'{getattr(c, key)} Hz is faster than the simulation step '
                         f'(1/dt = {1.0 / c.dt:g} Hz)')
-    if not isinstance(c.noise, bool):
-        f.fail('noise', f'expected true or false, got {c.noise!r}')
+    f.boolean('noise')
     if c.failure_decay not in DECAY_MODES:
         f.fail('failure_decay', f'expected one of {", ".join(DECAY_MODES)}, '
                                 f'got {c.failure_decay!r}')
-    if isinstance(c.seed, bool) or not isinstance(c.seed, int) or c.seed < 0:
-        f.fail('seed', f'expected an integer >= 0, got {c.seed!r}')
+    f.integer('seed', minimum=0)
 
 
 def sim_config_from_mapping(data, where='sim', base=None):
