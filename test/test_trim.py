@@ -127,3 +127,20 @@ def test_best_rho_stays_inside_the_rotor_model(vehicle, paper):
     artefact = solve_relaxed_hover(vehicle, (4,), rho=1e-4, tilt=0.4)
     assert artefact.residual_max <= 1e-9 and not artefact.feasible
     assert artefact.power < best.power and 'advance ratio' in artefact.reason
+
+
+def test_fixed_yaw_rate_points(vehicle, paper):
+    from quad_emergency.core.dynamics import QuadrotorModel
+    from quad_emergency.core.trim import solve_fixed_yaw_rate
+    at_hover = solve_fixed_yaw_rate(vehicle, (4,), paper.omega_body[2])
+    assert abs(at_hover.yaw_accel) < 1e-9
+    assert at_hover.rotor_speeds == pytest.approx(paper.rotor_speeds, rel=1e-9)
+    # at r = 0 the yaw moment of R1/R3 is unbalanced: 2 f (k_tau - l sin a) / I_zz
+    still = solve_fixed_yaw_rate(vehicle, (4,), 0.0)
+    f = still.thrusts[0]
+    izz = QuadrotorModel(vehicle).inertia_total_b[2, 2]
+    expected = 2 * f * (vehicle.reaction_torque_coefficient
+                        - vehicle.arm_length * math.sin(0.4)) / izz
+    assert still.yaw_accel == pytest.approx(expected, rel=1e-6)
+    assert still.omega_body[:2] == pytest.approx((0.0, 0.0), abs=1e-9)
+    assert 2 * f * math.cos(0.4) == pytest.approx(vehicle.weight, rel=1e-9)

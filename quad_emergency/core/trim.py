@@ -178,28 +178,12 @@ def solve_relaxed_hover(vehicle, failed_rotors=(4,), rho=0.0, tilt=None, guess=N
         return HoverSolution(False, f'two opposing rotors failed: rho must be 0 (rotor '
                                     f'{failed[1]} cannot run), got {rho}', **base)
     model = QuadrotorModel(vehicle)
-    spin = vehicle.spin
-    ratio = math.sqrt(rho)
-
-    def speeds(w_a):
-        out = [0.0, 0.0, 0.0, 0.0]
-        for i in adjacent:
-            out[i] = spin[i] * w_a
-        if opposite is not None and ratio > 0.0:
-            out[opposite] = spin[opposite] * ratio * w_a
-        return out
+    eqs = _HoverEquations(model, adjacent, opposite, rho)
+    speeds = eqs.speeds
 
     def residual(z):
-        p, q, r, w_a = z
-        omega = (p, q, r)
-        rotor = speeds(w_a)
-        force, torque, thrust = model.rotors.wrench(rotor, omega)
-        wdot = model.omega_dot(omega, rotor, (0.0,) * 4, torque)
-        moment = model.inertia_total_b @ np.asarray(wdot)          # N m
-        norm = math.sqrt(p * p + q * q + r * r)
-        n = np.array(omega) / norm if norm > 0 else np.array([0.0, 0.0, 1.0])
-        along = float(np.dot(force, n))
-        return [moment[0], moment[1], moment[2], abs(along) - vehicle.weight]
+        moment, weight_residual, _, _, _ = eqs.evaluate(*z)
+        return [moment[0], moment[1], moment[2], weight_residual]
 
     starts = _initial_guesses(vehicle, model, adjacent, opposite, rho)
     if guess is not None:       # continuation: the neighbour's solution and two fallbacks
@@ -220,6 +204,113 @@ def solve_relaxed_hover(vehicle, failed_rotors=(4,), rho=0.0, tilt=None, guess=N
     z = best[0]
     return _describe(vehicle, model, failed, rho, z, speeds(z[3]), adjacent, opposite,
                      max_advance_ratio)
+
+
+class _HoverEquations:
+    """Eq. (rot_motion) at rest and eq. (weight_balance) for the rotor pattern of a failure.
+
+    Rotor speeds follow eq. (add_constraints): the adjacent pair at ``omega_a`` (each in its
+    spin direction), the opposite rotor at ``sqrt(rho) omega_a``, failed rotors at rest.
+    """
+
+    def __init__(self, model, adjacent, opposite, rho):
+        self.model = model
+        self.adjacent = adjacent
+        self.opposite = opposite
+        self.ratio = math.sqrt(rho) if opposite is not None else 0.0
+        self.spin = model.vehicle.spin
+        self.weight = model.vehicle.weight
+
+    def speeds(self, w_a):
+        """Return the four signed rotor speeds [rad/s] for adjacent-pair speed ``w_a``."""
+        out = [0.0, 0.0, 0.0, 0.0]
+        for i in self.adjacent:
+            out[i] = self.spin[i] * w_a
+        if self.opposite is not None and self.ratio > 0.0:
+            out[self.opposite] = self.spin[self.opposite] * self.ratio * w_a
+        return out
+
+    def evaluate(self, p, q, r, w_a):
+        """Return (I omega_dot [N m], thrust along n - m g [N], n, rotor speeds, thrusts).
+
+        ``n = omega_b / |omega_b|`` (eq. (sigma)) with the sign that makes the thrust point
+        along it; at rest (``omega_b = 0``) the thrust direction.
+        """
+        omega = (p, q, r)
+        rotor = self.speeds(w_a)
+        force, torque, thrust = self.model.rotors.wrench(rotor, omega)
+        wdot = self.model.omega_dot(omega, rotor, (0.0,) * 4, torque)
+        moment = self.model.inertia_total_b @ np.asarray(wdot)
+        norm = math.sqrt(p * p + q * q + r * r)
+        if norm < 1e-9:
+            n = np.asarray(force) / max(float(np.linalg.norm(force)), 1e-300)
+        else:
+            n = np.array(omega) / norm
+            if np.dot(force, n) < 0.0:
+                n = -n
+        return moment, float(np.dot(force, n)) - self.weight, n, rotor, thrust
+
+
+@dataclass(frozen=True)
+class FixedYawRatePoint:
+    """Roll/pitch and weight balance at an imposed yaw rate (the yaw moment left free).
+
+    The operating points of the spin-up from ordinary flight to the relaxed hover
+    (``yaw_accel`` [rad/s^2] is what the unbalanced yaw moment does there); at the relaxed
+    hover's own yaw rate ``yaw_accel = 0``.
+    """
+
+    omega_body: tuple      # (p, q, r) [rad/s]
+    rotor_speeds: tuple    # [rad/s]
+    thrusts: tuple         # [N]
+    n: tuple               # spin axis [-; body FLU]
+    yaw_accel: float       # r' [rad/s^2]
+    residual_max: float    # of the three balanced equations [N m, N]
+
+
+def solve_fixed_yaw_rate(vehicle, failed_rotors, yaw_rate, rho=0.0, guess=None, model=None):
+    """Solve roll, pitch and weight balance with ``r = yaw_rate`` [rad/s] imposed.
+
+    Unknowns ``(p, q, omega_a)``; the yaw moment is not balanced (its effect is returned as
+    ``yaw_accel``). Used by the gain schedule of the spin-up (``control.linearize``).
+
+    Parameters
+    ----------
+    guess : (p, q, omega_a), optional
+        Newton start; default: level thrust shared by the running rotors.
+
+    Returns
+    -------
+    FixedYawRatePoint or None
+        None if Newton's method does not converge (residual > 1e-8).
+    """
+    adjacent, opposite = rotor_roles(failed_rotors)
+    if adjacent is None:
+        raise TrimInputError(f'rotors {list(failed_rotors)}: two adjacent rotors failed')
+    model = model or QuadrotorModel(vehicle)
+    eqs = _HoverEquations(model, adjacent, opposite, rho)
+    r = float(yaw_rate)
+
+    def residual(z):
+        moment, weight_residual, _, _, _ = eqs.evaluate(z[0], z[1], r, z[2])
+        return [moment[0], moment[1], weight_residual]
+
+    if guess is None:
+        a = adjacent[0]
+        f_a = vehicle.weight / ((2.0 + eqs.ratio ** 2) * abs(vehicle.thrust_axis_b[a][2]))
+        w0 = abs(model.rotors.speed_for_thrust(f_a, a, r, (r * vehicle.arm_length) ** 2))
+        guess = (0.0, 0.0, w0 or 0.5 * vehicle.max_rotor_speed)
+    sol = optimize.root(residual, np.asarray(guess, float), method='hybr',
+                        options={'xtol': 1e-13})
+    res = float(np.max(np.abs(residual(sol.x))))
+    if res > 1e-8 or sol.x[2] <= 0.0:
+        return None
+    p, q, w_a = (float(v) for v in sol.x)
+    moment, _, n, rotor, thrust = eqs.evaluate(p, q, r, w_a)
+    yaw_accel = float(np.linalg.solve(model.inertia_total_b, moment)[2])
+    return FixedYawRatePoint((p, q, r), tuple(float(w) for w in rotor),
+                             tuple(float(f) for f in thrust), tuple(float(c) for c in n),
+                             yaw_accel, res)
 
 
 def _initial_guesses(vehicle, model, adjacent, opposite, rho):

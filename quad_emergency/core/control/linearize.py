@@ -35,10 +35,9 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
-from scipy import optimize
 
 from ..dynamics import QuadrotorModel
-from ..trim import TrimInputError, rotor_roles, solve_relaxed_hover
+from ..trim import TrimInputError, rotor_roles, solve_fixed_yaw_rate, solve_relaxed_hover
 
 #: Reference thrust of a positive-only opposite rotor, as a fraction of the weight: its B and E
 #: columns are taken there when the trim has it stopped.
@@ -164,71 +163,27 @@ def quasi_trim(vehicle, roles, r, rho=0.0, guess=None, model=None):
     (add_constraints)), the opposite rotor at ``sqrt(rho) omega_a``; equations: roll and pitch
     moments of eq. (rot_motion) balanced and eq. (weight_balance), with
     ``n_bar = omega_b / |omega_b|`` (eq. (sigma); sign such that the thrust points along it).
+    Solved by :func:`~quad_emergency.core.trim.solve_fixed_yaw_rate`.
 
     Raises
     ------
     ControlDesignError
         If Newton's method does not converge.
     """
-    model = model or QuadrotorModel(vehicle)
-    spin = vehicle.spin
-    ratio = math.sqrt(rho) if roles.opposite is not None else 0.0
+    point = solve_fixed_yaw_rate(vehicle, roles.failed, r, rho, guess=guess, model=model)
+    if point is None:
+        raise ControlDesignError(f'no quasi-trim at r = {float(r):.3f} rad/s')
     a, b = roles.adjacent
     o = roles.opposite
-    weight = vehicle.weight
-    r = float(r)
-
-    def speeds(w_a):
-        out = [0.0] * 4
-        out[a] = spin[a] * w_a
-        out[b] = spin[b] * w_a
-        if o is not None and ratio > 0.0:
-            out[o] = spin[o] * ratio * w_a
-        return out
-
-    def axis_n(p, q, force):
-        norm = math.sqrt(p * p + q * q + r * r)
-        if norm < 1e-9:
-            n = np.asarray(force) / np.linalg.norm(force)
-        else:
-            n = np.array((p, q, r)) / norm
-            if np.dot(force, n) < 0.0:
-                n = -n
-        return n
-
-    def residual(z):
-        p, q, w_a = z
-        rotor = speeds(w_a)
-        force, torque, _ = model.rotors.wrench(rotor, (p, q, r))
-        wdot = model.omega_dot((p, q, r), rotor, (0.0,) * 4, torque)
-        moment = model.inertia_total_b @ np.asarray(wdot)
-        n = axis_n(p, q, force)
-        return [moment[0], moment[1], (float(np.dot(force, n)) - weight)]
-
-    if guess is None:
-        c = abs(vehicle.thrust_axis_b[a][2])
-        f_a = weight / ((2.0 + ratio * ratio) * c)
-        w0 = abs(model.rotors.speed_for_thrust(f_a, a, r, (r * vehicle.arm_length) ** 2))
-        guess = (0.0, 0.0, w0 or 0.5 * vehicle.max_rotor_speed)
-    sol = optimize.root(residual, np.asarray(guess, float), method='hybr',
-                        options={'xtol': 1e-13})
-    res = float(np.max(np.abs(residual(sol.x))))
-    if res > 1e-8 or sol.x[2] <= 0.0:
-        raise ControlDesignError(f'no quasi-trim at r = {r:.3f} rad/s (residual {res:.2e})')
-    p, q, w_a = (float(v) for v in sol.x)
-    rotor = speeds(w_a)
-    force, torque, thrust = model.rotors.wrench(rotor, (p, q, r))
-    n = axis_n(p, q, force)
-    wdot = model.omega_dot((p, q, r), rotor, (0.0,) * 4, torque)
+    n = np.asarray(point.n)
     axes = vehicle.thrust_axis_b
     c_o = float(np.dot(axes[o], n)) if o is not None else 0.0
     axis_dot = (float(np.dot(axes[a], n)), float(np.dot(axes[b], n)), c_o)
-    return QuasiTrim(r=r, omega_body=(p, q, r), n=tuple(float(c) for c in n),
-                     thrusts=tuple(float(f) for f in thrust),
-                     rotor_speeds=tuple(float(w) for w in rotor),
-                     diff=float(thrust[b] - thrust[a]),
+    thrust = point.thrusts
+    return QuasiTrim(r=float(r), omega_body=point.omega_body, n=point.n, thrusts=thrust,
+                     rotor_speeds=point.rotor_speeds, diff=float(thrust[b] - thrust[a]),
                      opposite_thrust=float(thrust[o]) if o is not None else 0.0,
-                     axis_dot=axis_dot, yaw_accel=float(wdot[2]))
+                     axis_dot=axis_dot, yaw_accel=point.yaw_accel)
 
 
 def relaxed_hover_trim(vehicle, roles, rho=0.0, model=None):
