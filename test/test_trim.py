@@ -123,9 +123,16 @@ def test_best_rho_stays_inside_the_rotor_model(vehicle, paper):
     best = best_relaxed_hover(vehicle, (4,), tilt=0.4)
     assert best.feasible and best.power <= paper.power
     assert np.nanmax(best.advance_ratio) <= trim.DEFAULT_MAX_ADVANCE_RATIO + 1e-6
-    # the artefact: below the bound a slowly turning R2 would look cheaper still
-    artefact = solve_relaxed_hover(vehicle, (4,), rho=1e-4, tilt=0.4)
+    # A rotor turning backwards through the air (R2 at 5 rad/s, body at -95 rad/s) makes no
+    # thrust: rho -> 0 is the rho = 0 hover, not a cheaper artefact.
+    idle = solve_relaxed_hover(vehicle, (4,), rho=1e-4, tilt=0.4)
+    # equal up to the idling rotor's own angular momentum (I_p * 5 rad/s): 1e-8 relative
+    assert idle.thrusts[1] == 0.0 and idle.power == pytest.approx(paper.power, rel=1e-7)
+    # Turning slowly forwards (112 rad/s against 84 rad/s of body spin) it would look cheaper
+    # than the best valid hover; the advance-ratio bound rejects it.
+    artefact = solve_relaxed_hover(vehicle, (4,), rho=0.05, tilt=0.4)
     assert artefact.residual_max <= 1e-9 and not artefact.feasible
+    assert artefact.thrusts[1] > 0.0 and artefact.advance_ratio[1] > 5.0
     assert artefact.power < best.power and 'advance ratio' in artefact.reason
 
 

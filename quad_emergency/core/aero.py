@@ -30,7 +30,10 @@ power is eq. (motor_power), ``P_i = k_tau |f_i| |omega_i|``.
 
 A rotor that is stopped or turns against its design direction (``spin_i * omega_i <= 0``) makes
 no thrust and no moment: eq. (prop_f) would give thrust from the freestream terms alone, which
-is outside the model (conventions.md).
+is outside the model (conventions.md). The same holds for a rotor that runs but turns
+*backwards relative to the air* because the body spins faster the other way
+(``spin_i * (omega_i + r) <= 0``): eq. (prop_f) squares that speed and would credit it with
+thrust (the omega -> 0 artefact); a real propeller there makes little or negative thrust.
 """
 
 import math
@@ -91,8 +94,8 @@ class RotorModel:
         for i in range(4):
             w = rotor_speed[i]
             s = self.spin[i]
-            if s * w <= 0.0:        # stopped or reversed: no thrust, no moment
-                continue
+            if s * w <= 0.0 or s * (w + r) <= 0.0:   # stopped, or not turning forward
+                continue                             # through the air: no thrust, no moment
             px, py, _ = self.pos[i]
             ux = vx - r * py         # edgewise hub velocity (v_air + omega x p)_xy, p_z = 0
             uy = vy + r * px
@@ -119,7 +122,7 @@ class RotorModel:
         out = np.zeros((4, 3))
         for i in range(4):
             w = rotor_speed[i]
-            if self.spin[i] * w <= 0.0:
+            if self.spin[i] * w <= 0.0 or self.spin[i] * (w + r) <= 0.0:
                 continue
             px, py, _ = self.pos[i]
             c = self.k * self.r3 * (w + r)

@@ -209,11 +209,11 @@ class QuadrotorModel:
             mx -= gx * d                                # - I_p ω̇_i a_i
             my -= gy * d
             mz -= gz * d
-            if spin * w <= 0.0:                         # stopped or reversed: no thrust
-                continue
+            big = w + r                                 # rotor speed relative to the air
+            if spin * w <= 0.0 or spin * big <= 0.0:    # stopped, or backwards through the
+                continue                                # air: no thrust (aero.py)
             ux = ubx - r * py                           # edgewise hub velocity
             uy = uby + r * px
-            big = w + r                                 # rotor speed relative to the air
             f = e * (k_r3 * big * big + k_rhalf * (ux * ux + uy * uy))   # eq. (prop_f)
             c = e * k_r3 * big                          # τ_p = -c u_xy, eq. (prop_tau)
             fx += f * ax
@@ -262,7 +262,7 @@ class QuadrotorModel:
         fx = fy = fz = 0.0
         for (spin, px, py, ax, ay, az, *_), w, e in zip(
                 self._rotor_consts, s[13:17], _ONES if efficiency is None else efficiency):
-            if spin * w <= 0.0:
+            if spin * w <= 0.0 or spin * (w + r) <= 0.0:
                 continue
             ux, uy, big = ubx - r * py, uby + r * px, w + r
             f = e * (k_r3 * big * big + k_rhalf * (ux * ux + uy * uy))   # eq. (prop_f)

@@ -42,6 +42,7 @@ def reverse_flow_error(mu):
     part is ``2 mu^3 / (9 pi)`` (in units of ``Omega^2 R^3``), counted once instead of minus
     once, against the total ``1/3 + mu^2 / 2``; so the error is
     ``(4 mu^3 / (9 pi)) / (1/3 + mu^2 / 2)``: 1.0 % at mu = 0.30, 3.9 % at 0.5, 17 % at 1.
+    Valid for mu <= 1 (the reverse-flow circle inside the disc); beyond, the error only grows.
     """
     mu = abs(float(mu))
     return (4.0 * mu ** 3 / (9.0 * math.pi)) / (1.0 / 3.0 + mu * mu / 2.0)
