@@ -14,9 +14,9 @@ Models (docs/simulator.md has the equations and numbers):
   the inputs (rotor commands, wind) held over a step.
 * Motors: first-order lag with the slew-rate limit (in the dynamics); commands are clipped to
   ``[0, max_rotor_speed]`` in each rotor's spin direction before they reach the motor. A motor
-  commanded to 0 stops once it is slower than ``motor_stop_speed``: the lag alone never reaches
-  0 (it sticks at the smallest denormal float), and eq. (prop_f) gives a rotor at any positive
-  speed the full freestream thrust ``K R |u_xy|^2 / 2`` (0.28 N at r = -75 rad/s).
+  commanded to 0 stops once it is slower than ``motor_stop_speed`` (an ESC cut-off): the lag
+  alone never reaches 0 (it sticks at the smallest denormal float), and eq. (prop_f) would give
+  a rotor turning slowly forwards the freestream thrust ``K R |u_xy|^2 / 2``.
 * Failures: a rotor (or two) stops at a time (its command is forced to 0 and its speed decays
   with the motor lag or drops to 0 at once) or loses a fraction of its thrust (efficiency).
 * Sensors, each sampled at its own rate on multiples of its period: IMU (gyro, accelerometer
