@@ -58,7 +58,7 @@ import numpy as np
 from scipy import stats
 
 from .dynamics import QuadrotorModel
-from .fileio import ConfigError, Fields, load_yaml_mapping
+from .fileio import ConfigError, Fields, load_yaml_mapping, replace_from_mapping
 from .signals import FaultStatus
 
 SINGLE_HYPOTHESES = ((1,), (2,), (3,), (4,))
@@ -195,27 +195,21 @@ def detection_config_from_mapping(data, where='detection', base=None):
         On an unknown key, a wrong type, NaN/inf or a value out of range; the message names
         ``where``, the key and the value.
     """
-    base = base or DetectionConfig()
-    f = Fields(data, where, DetectionConfigError)
-    f.check_keys((), tuple(base.as_dict()))
-    values = {}
-    for key, value in data.items():
-        if key in _VECTOR3:
-            values[key] = f.vector(key, 3)
-        elif key in ('change_windows', 'level_windows'):
-            if not isinstance(value, (list, tuple)) or not value:
-                f.fail(key, f'expected a non-empty list of durations [s], got {value!r}')
-            values[key] = f.vector(key, len(value))
-        elif key == 'decay_modes':
-            values[key] = tuple(value) if isinstance(value, (list, tuple)) else value
-        elif key in ('detect_pairs', 'esc_samples'):
-            values[key] = value
-        else:
-            values[key] = f.real(key)
-    try:
-        return replace(base, **values)
-    except DetectionConfigError as exc:
-        raise DetectionConfigError(str(exc).replace('detection:', f'{where}:', 1)) from None
+    return replace_from_mapping(
+        base or DetectionConfig(), data, where, DetectionConfigError, 'detection',
+        vectors=_VECTOR3, raw=('detect_pairs', 'esc_samples'),
+        readers={'change_windows': _durations, 'level_windows': _durations,
+                 'decay_modes': lambda f, key: (tuple(f.data[key])
+                                                if isinstance(f.data[key], (list, tuple))
+                                                else f.data[key])})
+
+
+def _durations(f, key):
+    """Read a non-empty list of durations [s]."""
+    value = f.data[key]
+    if not isinstance(value, (list, tuple)) or not value:
+        f.fail(key, f'expected a non-empty list of durations [s], got {value!r}')
+    return f.vector(key, len(value))
 
 
 def load_detection_config(path=None):

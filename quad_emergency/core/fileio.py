@@ -125,6 +125,34 @@ class Fields:
         return value
 
 
+def replace_from_mapping(base, data, where, error, prefix, vectors=(), raw=(), readers=None):
+    """Return ``dataclasses.replace(base, ...)`` with the values of ``data``, each checked.
+
+    Keys must be fields of ``base``; a key in ``vectors`` is read as 3 numbers, in ``raw`` as
+    it is (the dataclass's own validation checks it), in ``readers`` by
+    ``readers[key](fields, key)``, and any other as a finite number. A validation error from
+    the dataclass, which names ``prefix``, is re-raised naming ``where`` instead.
+    """
+    from dataclasses import fields as dataclass_fields, replace
+    f = Fields(data, where, error)
+    f.check_keys((), tuple(field.name for field in dataclass_fields(base)))
+    readers = readers or {}
+    values = {}
+    for key in data:
+        if key in readers:
+            values[key] = readers[key](f, key)
+        elif key in vectors:
+            values[key] = f.vector(key, 3)
+        elif key in raw:
+            values[key] = data[key]
+        else:
+            values[key] = f.real(key)
+    try:
+        return replace(base, **values)
+    except error as exc:
+        raise error(str(exc).replace(f'{prefix}:', f'{where}:', 1)) from None
+
+
 def to_jsonable(value):
     """Convert numpy scalars/arrays (and NaN/inf) to plain JSON values (NaN -> null)."""
     if isinstance(value, dict):

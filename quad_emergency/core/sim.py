@@ -35,7 +35,7 @@ import os
 import numpy as np
 
 from .dynamics import STATE_SIZE, QuadrotorModel, make_state
-from .fileio import ConfigError, Fields, load_yaml_mapping
+from .fileio import ConfigError, Fields, load_yaml_mapping, replace_from_mapping
 from .signals import ImuSample, OdometrySample, RotorSpeeds
 
 DECAY_MODES = ('lag', 'instant')
@@ -130,21 +130,8 @@ def sim_config_from_mapping(data, where='sim', base=None):
         On an unknown key, a wrong type, NaN/inf or a value out of range; the message names
         ``where``, the key and the value.
     """
-    base = base or SimConfig()
-    f = Fields(data, where, SimConfigError)
-    f.check_keys((), tuple(base.as_dict()))
-    values = {}
-    for key in data:
-        if key in _VECTOR_KEYS:
-            values[key] = f.vector(key, 3)
-        elif key in ('noise', 'failure_decay', 'seed'):
-            values[key] = data[key]
-        else:
-            values[key] = f.real(key)
-    try:
-        return replace(base, **values)
-    except SimConfigError as exc:
-        raise SimConfigError(str(exc).replace('sim:', f'{where}:', 1)) from None
+    return replace_from_mapping(base or SimConfig(), data, where, SimConfigError, 'sim',
+                                vectors=_VECTOR_KEYS, raw=('noise', 'failure_decay', 'seed'))
 
 
 def load_sim_config(path=None):
