@@ -55,6 +55,36 @@ def closed_loop(vehicle, ctl, x0, duration, setpoint, failed=None, t_fail=None, 
     return log
 
 
+FIG5_GOAL = np.array([-5.0, 2.0, 16.0])      # [m] paper Fig. 5: d_des from d0 = (0, 0, 10)
+
+
+def fig5_step(vehicle, fc, duration):
+    """Run the paper's Fig. 5 step with ``fc`` (rotor 4 failed from the start, at the trim)."""
+    hover = solve_relaxed_hover(vehicle, (4,), 0.0)
+    fc.set_rotor_speeds(0.0, hover.rotor_speeds)
+    fc.declare_failure((4,), 0.0)
+    x0 = make_state(pos_w=(0.0, 0.0, 10.0), omega_b=hover.omega_body,
+                    rotor_speed=hover.rotor_speeds)
+    return closed_loop(vehicle, fc, x0, duration, lambda t: FIG5_GOAL)
+
+
+def failure_run(vehicle, rotor, cruise, t_fail=3.0, delay=0.02, duration=20.0):
+    """Fail ``rotor`` in hover at (0, 0, 50) m or in 5 m/s cruise along +x; return (log, hold).
+
+    The controller learns of it ``delay`` later and is asked to hold the position it had then.
+    """
+    fc = FlightController(vehicle, ControllerConfig(precompute_failures=(rotor,)))
+    speed = 5.0 if cruise else 0.0
+    start = np.array([0.0, 0.0, 50.0])
+    direction = np.array([1.0, 0.0, 0.0])
+    hold = start + speed * (t_fail + delay) * direction
+    x0 = make_state(pos_w=start, vel_w=speed * direction, rotor_speed=HOVER_SPEEDS)
+    log = closed_loop(vehicle, fc, x0, duration, lambda t: start + speed * t * direction,
+                      failed=rotor, t_fail=t_fail, delay=delay,
+                      velocity=lambda t: speed * direction, hold_after_failure=hold)
+    return log, hold
+
+
 def tilt_deg(log):
     """Return the angle [deg] between body z (the spin axis n_bar here) and world z."""
     _, qx, qy, _ = log[:, 7:11].T
@@ -163,32 +193,18 @@ def test_failure_at_hover_rotor4_spin_up(vehicle, schedules):
 
 def test_paper_step_lag_aware_preset(vehicle, schedules):
     """Paper Fig. 5: d0 = (0, 0, 10) -> d_des = (-5, 2, 16), rotor 4 failed, near r_bar."""
-    hover = solve_relaxed_hover(vehicle, (4,), 0.0)
-    fc = _controller(vehicle, schedules)
-    fc.set_rotor_speeds(0.0, hover.rotor_speeds)
-    fc.declare_failure((4,), 0.0)
-    x0 = make_state(pos_w=(0.0, 0.0, 10.0), omega_b=hover.omega_body,
-                    rotor_speed=hover.rotor_speeds)
-    goal = np.array([-5.0, 2.0, 16.0])
-    log = closed_loop(vehicle, fc, x0, 8.0, lambda t: goal)
-    err = np.linalg.norm(log[:, 1:4] - goal, axis=1)
+    log = fig5_step(vehicle, _controller(vehicle, schedules), 8.0)
+    err = np.linalg.norm(log[:, 1:4] - FIG5_GOAL, axis=1)
     assert err[log[:, 0] >= 6.0].max() < 0.5
 
 
 @pytest.mark.slow
 def test_paper_step_paper_preset_does_not_settle(vehicle):
     """The paper's weights leave a 4 s tilt mode under the 0.8 rad/s position loop."""
-    hover = solve_relaxed_hover(vehicle, (4,), 0.0)
     cfg = ControllerConfig(precompute_failures=(4,),
                            fault_tolerant=FaultTolerantConfig(preset='paper'))
-    fc = FlightController(vehicle, cfg)
-    fc.set_rotor_speeds(0.0, hover.rotor_speeds)
-    fc.declare_failure((4,), 0.0)
-    x0 = make_state(pos_w=(0.0, 0.0, 10.0), omega_b=hover.omega_body,
-                    rotor_speed=hover.rotor_speeds)
-    goal = np.array([-5.0, 2.0, 16.0])
-    log = closed_loop(vehicle, fc, x0, 20.0, lambda t: goal)
-    err = np.linalg.norm(log[:, 1:4] - goal, axis=1)
+    log = fig5_step(vehicle, FlightController(vehicle, cfg), 20.0)
+    err = np.linalg.norm(log[:, 1:4] - FIG5_GOAL, axis=1)
     assert err[log[:, 0] >= 15.0].max() > 1.0
 
 
@@ -197,16 +213,8 @@ def test_paper_step_paper_preset_does_not_settle(vehicle):
 @pytest.mark.parametrize('rotor', [1, 2, 3, 4])
 def test_failure_goals_every_rotor(vehicle, rotor, cruise):
     """Issue 3 goal: loss <= 0.5 m, tilt <= 30 deg, then held within 1 m (20 ms delay)."""
-    fc = FlightController(vehicle, ControllerConfig(precompute_failures=(rotor,)))
-    speed = 5.0 if cruise else 0.0
-    t_fail, delay = 3.0, 0.02
-    start = np.array([0.0, 0.0, 50.0])
-    direction = np.array([1.0, 0.0, 0.0])
-    hold = start + speed * (t_fail + delay) * direction
-    x0 = make_state(pos_w=start, vel_w=speed * direction, rotor_speed=HOVER_SPEEDS)
-    log = closed_loop(vehicle, fc, x0, 20.0, lambda t: start + speed * t * direction,
-                      failed=rotor, t_fail=t_fail, delay=delay,
-                      velocity=lambda t: speed * direction, hold_after_failure=hold)
+    t_fail = 3.0
+    log, hold = failure_run(vehicle, rotor, cruise, t_fail=t_fail)
     loss, peak, settle = failure_metrics(log, t_fail, hold)
     assert loss <= 0.5
     assert peak <= 30.0

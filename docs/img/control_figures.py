@@ -18,13 +18,11 @@ import numpy as np  # noqa: E402
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, '..', '..', 'test'))
 
-from test_control_closed_loop import (HOVER_SPEEDS, closed_loop, failure_metrics,  # noqa
-                                      tilt_deg)
+from test_control_closed_loop import (FIG5_GOAL, failure_metrics, failure_run,  # noqa
+                                      fig5_step, tilt_deg)
 from quad_emergency.core.control import (ControllerConfig, FaultTolerantConfig,  # noqa: E402
                                          FlightController, GainSchedule, LqrPreset,
                                          sampled_poles)
-from quad_emergency.core.dynamics import make_state  # noqa: E402
-from quad_emergency.core.trim import solve_relaxed_hover  # noqa: E402
 from quad_emergency.core.vehicle import load_vehicle  # noqa: E402
 
 VEHICLE = load_vehicle()
@@ -55,18 +53,12 @@ def linear_tables():
 
 
 def step_runs():
-    hover = solve_relaxed_hover(VEHICLE, (4,), 0.0)
-    goal = np.array([-5.0, 2.0, 16.0])
+    goal = FIG5_GOAL
     fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     for ax, preset in zip(axes, ('paper', 'lag_aware')):
         cfg = ControllerConfig(precompute_failures=(4,),
                                fault_tolerant=FaultTolerantConfig(preset=preset))
-        fc = FlightController(VEHICLE, cfg)
-        fc.set_rotor_speeds(0.0, hover.rotor_speeds)
-        fc.declare_failure((4,), 0.0)
-        x0 = make_state(pos_w=(0, 0, 10), omega_b=hover.omega_body,
-                        rotor_speed=hover.rotor_speeds)
-        log = closed_loop(VEHICLE, fc, x0, 20.0, lambda t: goal)
+        log = fig5_step(VEHICLE, FlightController(VEHICLE, cfg), 20.0)
         err = np.linalg.norm(log[:, 1:4] - goal, axis=1)
         out = np.where(err > 0.5)[0]
         settle = log[out[-1], 0] if len(out) else 0.0
@@ -85,8 +77,7 @@ def step_runs():
 
 
 def weight_sweep():
-    hover = solve_relaxed_hover(VEHICLE, (4,), 0.0)
-    goal = np.array([-5.0, 2.0, 16.0])
+    goal = FIG5_GOAL
     print('\n| Qn | lag state | slowest design pole | error 15-25 s max [m] |'
           ' within 0.5 m after |')
     for qn in (20.0, 200.0, 1e3, 3e3, 1e4, 2e4, 5e4):
@@ -95,12 +86,8 @@ def weight_sweep():
             ft = replace(FaultTolerantConfig(), presets=(pr,), preset='x')
             fc = FlightController(VEHICLE, ControllerConfig(fault_tolerant=ft,
                                                             precompute_failures=(4,)))
-            fc.set_rotor_speeds(0.0, hover.rotor_speeds)
-            fc.declare_failure((4,), 0.0)
-            x0 = make_state(pos_w=(0, 0, 10), omega_b=hover.omega_body,
-                            rotor_speed=hover.rotor_speeds)
             try:
-                log = closed_loop(VEHICLE, fc, x0, 25.0, lambda t: goal)
+                log = fig5_step(VEHICLE, fc, 25.0)
                 err = np.linalg.norm(log[:, 1:4] - goal, axis=1)
                 late = err[log[:, 0] > 15.0].max()
                 out = np.where(err > 0.5)[0]
@@ -116,16 +103,8 @@ def failure_runs():
     logs = {}
     for cruise in (False, True):
         for rotor in (1, 2, 3, 4):
-            fc = FlightController(VEHICLE, ControllerConfig(precompute_failures=(rotor,)))
-            speed = 5.0 if cruise else 0.0
-            t_fail, delay = 3.0, 0.02
-            start = np.array([0.0, 0.0, 50.0])
-            d = np.array([1.0, 0.0, 0.0])
-            hold = start + speed * (t_fail + delay) * d
-            x0 = make_state(pos_w=start, vel_w=speed * d, rotor_speed=HOVER_SPEEDS)
-            log = closed_loop(VEHICLE, fc, x0, 20.0, lambda t: start + speed * t * d,
-                              failed=rotor, t_fail=t_fail, delay=delay,
-                              velocity=lambda t: speed * d, hold_after_failure=hold)
+            t_fail = 3.0
+            log, hold = failure_run(VEHICLE, rotor, cruise, t_fail=t_fail)
             loss, peak, settle = failure_metrics(log, t_fail, hold)
             err = np.linalg.norm(log[:, 1:4] - hold, axis=1)
             over = err[log[:, 0] > t_fail].max()
