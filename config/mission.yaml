@@ -11,3 +11,6 @@ planner_time: 5.0        # s, cap on one planning query
 margin: 10.0             # m, obstacle inflation of the planner
 approach_height: 10.0    # m, height of the final vertical leg (planner floor clearance)
 path_acceleration: 0.5      # m/s^2, limit on the speed changes of the path setpoint
+answer_timeout: 20.0        # s, after the plan request: no spot and path by then -> fallback
+descent_margin: 2.0         # m, lateral clearance from obstacles of a descent in place
+setpoint_period: 0.01       # s, between setpoints (the controller extrapolates in between)

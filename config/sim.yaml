@@ -23,4 +23,6 @@ gust_duration: 2.0                 # s
 failure_decay: lag                 # lag: a failed rotor spins down with the motor lag; instant
 motor_stop_speed: 5.0              # rad/s, a motor commanded to 0 stops (ESC cut-off) below this
 ground_height: 0.0                 # m, world z of the ground plane
+battery_energy: 20000.0            # J, energy in the battery at the start (about 5.6 Wh)
+battery_voltage: 11.1              # V, terminal voltage (3S LiPo), converts J to Ah
 seed: 0                            # seed of every random stream (noise, turbulence)

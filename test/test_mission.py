@@ -4,9 +4,12 @@ import numpy as np
 import pytest
 
 from quad_emergency.core.maps import load_map
-from quad_emergency.core.mission import (EmergencyGuidance, MissionConfigError, TimedPath,
-                                         mission_config_from_mapping, run_mission)
-from quad_emergency.core.signals import OdometrySample
+from quad_emergency.core.mission import (GuidanceComponent, MissionConfig, MissionConfigError,
+                                         TimedPath, mission_config_from_mapping, run_mission)
+from quad_emergency.core.signals import (ERROR, ComponentStatus, FaultStatus, OdometrySample,
+                                         PathSample, TrimStatus)
+from quad_emergency.core.topics import (FAULT, ODOM, PATH, PLAN_REQUEST, SETPOINT, STATE,
+                                        STATUS, TRIM)
 from quad_emergency.core.vehicle import _find_data_file
 
 
@@ -41,21 +44,66 @@ def test_timed_path_respects_speeds_and_acceleration():
     assert path.duration > 100 / 5 + 90 / 3 + 10 / 0.5
 
 
-def test_guidance_holds_then_plans_after_spin_up(vehicle):
+def _trim(r_bar=-95.0):
+    return TrimStatus(1.0, (4,), True, r_bar, 45.0, np.array([0.0, 0.0, 1.0]), np.zeros(4))
+
+
+def test_guidance_requests_at_once_then_flies_after_spin_up():
     city = load_map(_find_data_file('maps', 'single_box.yaml'))
-    g = EmergencyGuidance(vehicle, city, (50.0, 50.0, 45.0))
-    sp, vel = g.setpoint(0.0, _odom(0.0, (50, 50, 45)))
-    assert sp == pytest.approx([50, 50, 45]) and g.phase == 'hold'
-    g.setpoint(1.0, _odom(1.0, (50, 50, 45)), declared_at=1.0, failed_rotors=(4,))
+    g = GuidanceComponent((50.0, 50.0, 45.0), city, MissionConfig())
+    out = dict(g.handle(ODOM, _odom(0.0, (50, 50, 45)), 0.0))
+    assert out[SETPOINT].pos_w == pytest.approx([50, 50, 45]) and g.phase == 'hold'
+    out = dict(g.handle(FAULT, FaultStatus(1.0, (4,), 1.0, 1.0), 1.0))
+    assert g.phase == 'stabilize' and out[STATE].phase == 'stabilize'
+    assert out[PLAN_REQUEST].t == 1.0 and out[PLAN_REQUEST].start_w == pytest.approx([50, 50, 45])
+    g.handle(TRIM, _trim(), 1.0)
+    path = np.array([[50, 50, 45], [80, 80, 20], [80, 80, 0]], dtype=float)
+    assert g.handle(PATH, PathSample(1.2, 0.5, path), 1.2) == []       # another request's
+    g.handle(PATH, PathSample(1.2, 1.0, path), 1.2)
+    g.handle(ODOM, _odom(3.0, (50, 50, 44.9), r=-90.0), 3.0)           # hold_min not reached
     assert g.phase == 'stabilize'
-    g.setpoint(3.0, _odom(3.0, (50, 50, 44.9), r=-90.0), 1.0, (4,))   # hold_min not reached
+    g.handle(ODOM, _odom(4.5, (50, 50, 44.9), r=-30.0), 4.5)           # still spinning up
     assert g.phase == 'stabilize'
-    g.setpoint(4.5, _odom(4.5, (50, 50, 44.9), r=-30.0), 1.0, (4,))   # still spinning up
-    assert g.phase == 'stabilize'
-    g.setpoint(4.6, _odom(4.6, (50, 50, 44.9), r=-90.0), 1.0, (4,))
-    assert g.phase == 'follow' and g.plan.found
-    assert g.spot.spot_w[2] == 0.0 and g.path.points[-1] == pytest.approx(g.spot.spot_w)
+    out = dict(g.handle(ODOM, _odom(4.6, (50, 50, 44.9), r=-90.0), 4.6))
+    assert g.phase == 'follow' and out[STATE].phase == 'follow'
+    assert g.path.points[0] == pytest.approx([50, 50, 44.9])          # from where it is
+    assert g.path.points[-1] == pytest.approx([80, 80, 0])
     assert g.report()['altitude_loss_before_planning'] == pytest.approx(0.1)
+
+
+def _declared(g, at=(50, 50, 40)):
+    g.handle(ODOM, _odom(0.0, at), 0.0)
+    g.handle(FAULT, FaultStatus(1.0, (4,), 1.0, 1.0), 1.0)
+    g.handle(TRIM, _trim(), 1.0)
+
+
+@pytest.mark.parametrize('start, phase', [((50, 50, 40), 'safe_hold'),     # over the roof
+                                          ((20, 20, 40), 'descend'),       # open ground
+                                          ((37.5, 50, 40), 'safe_hold')])  # beside the wall
+def test_a_refused_request_descends_only_where_the_column_is_free(start, phase):
+    city = load_map(_find_data_file('maps', 'single_box.yaml'))
+    g = GuidanceComponent(start, city, MissionConfig(descent_margin=3.0))
+    _declared(g, start)
+    g.handle(STATUS, ComponentStatus(1.1, 'rrt_planner', ERROR, 'timeout', 'no path'), 1.1)
+    g.handle(STATUS, ComponentStatus(1.1, 'rrt_planner', ERROR, 'timeout', 'no path', 1.0), 1.1)
+    assert g.failure.code == 'timeout'
+    g.handle(ODOM, _odom(4.6, start, r=-90.0), 4.6)
+    assert g.phase == phase, g.events
+    sp = dict(g.handle(ODOM, _odom(9.0, start, r=-90.0), 9.0))[SETPOINT]
+    if phase == 'safe_hold':
+        assert sp.pos_w == pytest.approx(start) and 'safe state' in g.events[-1][2]
+    else:
+        assert sp.pos_w[2] < start[2] - 1.0 and sp.pos_w[:2] == pytest.approx(start[:2])
+
+
+def test_no_answer_in_time_falls_back():
+    city = load_map(_find_data_file('maps', 'single_box.yaml'))
+    g = GuidanceComponent((20, 20, 40), city, MissionConfig(answer_timeout=6.0))
+    _declared(g, (20, 20, 40))
+    g.handle(ODOM, _odom(6.9, (20, 20, 40), r=-90.0), 6.9)
+    assert g.phase == 'stabilize'                        # ready, but the planner may answer
+    g.handle(ODOM, _odom(7.0, (20, 20, 40), r=-90.0), 7.0)
+    assert g.phase == 'descend' and 'no path within 6 s' in g.events[-1][2]
 
 
 def test_mission_config_errors():
@@ -70,11 +118,11 @@ def test_mission_config_errors():
 
 
 def test_whole_mission_lands_on_the_spot(vehicle):
-    result, guidance = run_mission(_find_data_file('maps', 'single_box.yaml'),
-                                   start_w=(50.0, 50.0, 45.0), failure_time=1.0,
-                                   duration=120.0, vehicle=vehicle, noise=True, seed=3)
+    result, mission = run_mission(_find_data_file('maps', 'single_box.yaml'),
+                                  start_w=(50.0, 50.0, 45.0), failure_time=1.0,
+                                  duration=120.0, vehicle=vehicle, noise=True, seed=3)
     s = result.summary
-    assert s['outcome'] == 'landed', (s, guidance.events)
+    assert s['outcome'] == 'landed', (s, mission.guidance.events)
     assert s['isolated_rotor'] == 4 and s['fault_detected_at'] - s['fault_injected_at'] < 0.03
     spot = np.array(s['mission']['landing_spot'])
     assert np.linalg.norm(np.array(s['final_position'][:2]) - spot[:2]) < 1.0

@@ -203,7 +203,7 @@ def test_a_detector_plugs_in_between_sensors_and_declare_failure(vehicle):
                   failure_decay='instant', detection='detector', noise=False)
     ctrl, det = Hold(), Detector()
     res = run_scenario(sc, vehicle, QUIET, controller=ctrl, detector=det)
-    assert det.calls == 500                       # every IMU sample at 1 kHz
+    assert det.calls == 501                       # every IMU sample at 1 kHz, t = 0 .. 0.5 s
     assert det.commands == 250 + 1                # every controller tick (500 Hz) + the alarm
     assert ctrl.declared == [((4,), pytest.approx(0.201))]
     assert res.declared_rotors == (4,) and res.fault_declared_at == pytest.approx(0.201)

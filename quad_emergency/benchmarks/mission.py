@@ -13,8 +13,8 @@ def run(quick=False):
     rotors = (4,) if quick else (1, 2, 3, 4)
     rows = []
     for rotor in rotors:
-        result, guidance = run_mission(failed_rotors=(rotor,), vehicle=vehicle, noise=True,
-                                       seed=rotor)
+        result, _ = run_mission(failed_rotors=(rotor,), vehicle=vehicle, noise=True,
+                                seed=rotor)
         s, m = result.summary, result.summary['mission']
         latency = (s['fault_detected_at'] - s['fault_injected_at']) * 1e3 \
             if s['fault_detected_at'] is not None else float('nan')
@@ -37,4 +37,6 @@ def run(quick=False):
             'config/mission.yaml and config/landing.yaml. "min clearance" is the smallest '
             'distance of the logged (20 Hz) positions to any obstacle (the planner keeps '
             '10 m); "energy" is the motor energy of eq. (motor_power) over the whole run, '
-            'against 16 kJ usable in config/landing.yaml.\n')
+            'against the 20 kJ battery of config/sim.yaml (80 % usable). "spot + plan" is the wall '
+            'time of the selector and the planner, which the in-process bus also charges in '
+            'simulated time while the vehicle holds.\n')

@@ -45,32 +45,39 @@ def run(args):
     from ..core.scenario import write_outputs
     from ..core.vehicle import load_vehicle
     vehicle = load_vehicle(args.vehicle)
-    result, guidance = run_mission(
+    result, mission = run_mission(
         args.map, args.start or PAPER_START_W, tuple(args.failed_rotor), args.failure_time,
         args.duration, vehicle, load_mission_config(args.mission_config),
         load_landing_config(args.landing_config), detection=args.detection, noise=args.noise,
         seed=args.seed, wind=args.wind)
     paths = write_outputs(result, args.out)
-    from ..plotting import save
-    from ..plotting.simulation import plot_run
-    paths.append(plot_run(result, os.path.join(args.out, 'plot.png')))
-    if guidance.plan is not None and guidance.plan.found:
-        from ..plotting.planning import plot_plan
-        fig = plot_plan(guidance.map, guidance.plan, margin=guidance.config.margin,
-                        flown_w=result.log[:, 1:4],
-                        title=f'emergency landing on {guidance.map.name}: planned (yellow) '
-                              f'and flown (dashed)')
-        paths.append(save(fig, os.path.join(args.out, 'mission.png')))
-    if guidance.spot is not None:
-        from ..plotting.landing import plot_landing
-        paths.append(save(plot_landing(guidance.site, guidance.spot),
-                          os.path.join(args.out, 'landing_spot.png')))
+    paths += plot_mission(result, mission, args.out)
     summary = dict(result.summary)
-    mission = summary.pop('mission')
+    report = summary.pop('mission')
     print(json.dumps(to_jsonable(summary), indent=2))
-    for event in mission['events']:
+    for event in report['events']:
         print(f'  t = {event["t"]:7.2f} s  {event["phase"]:10s} {event["message"]}')
     if result.error:
         print(f'simulation stopped: {result.error}')
     print('wrote ' + ', '.join(paths))
     return 0 if summary['outcome'] == 'landed' else 1
+
+
+def plot_mission(result, mission, out_dir):
+    """Draw plot.png, mission.png (planned and flown path) and landing_spot.png; return paths."""
+    from ..plotting import save
+    from ..plotting.simulation import plot_run
+    paths = [plot_run(result, os.path.join(out_dir, 'plot.png'))]
+    plan = mission.planner.result
+    if plan is not None and plan.found:
+        from ..plotting.planning import plot_plan
+        fig = plot_plan(mission.map, plan, margin=mission.planner.planner.config.margin,
+                        flown_w=result.log[:, 1:4],
+                        title=f'emergency landing on {mission.map.name}: planned (yellow) '
+                              f'and flown (dashed)')
+        paths.append(save(fig, os.path.join(out_dir, 'mission.png')))
+    if mission.selector.spot is not None:
+        from ..plotting.landing import plot_landing
+        paths.append(save(plot_landing(mission.selector.site, mission.selector.spot),
+                          os.path.join(out_dir, 'landing_spot.png')))
+    return paths

@@ -1,26 +1,33 @@
 """The emergency landing: after a declared rotor failure, choose a spot, plan, fly it down.
 
-:class:`EmergencyGuidance` is the mission logic between the failure detector and the flight
-controller; the scenario runner asks it for the position setpoint at every control tick::
+:class:`GuidanceComponent` is the mission logic between the failure detector, the landing-spot
+selector, the planner and the flight controller (the ``emergency_guidance`` node)::
 
-    HOLD ----------> STABILIZE ---------> FOLLOW ----------> TOUCHDOWN
-    (no failure:     (failure declared:   (landing spot of     (setpoint sinks below the
-     hold the start)  hold position while  eq. (path_cost) on   ground at the touchdown
-                      the body spins up)   the GVD, RRT* path,  speed until contact)
-                                           flown at speed)
+    HOLD ----------> STABILIZE ----------------------> FOLLOW ----------> TOUCHDOWN
+    (no failure:     (failure declared: ask for a       (the path, flown     (setpoint sinks
+     hold the start)  spot and a path at once, hold     at speed)            below the ground
+                      position while the body spins                          at the touchdown
+                      up and the answer comes)                               speed until contact)
+                           |
+                           +--(no spot / no path / no answer in time)--> DESCEND or SAFE_HOLD
 
-Planning starts once the yaw rate has reached ``spin_fraction`` of the relaxed hover's and at
-least ``hold_min`` after the declaration (the spin-up takes I_zz / beta ~ 2 s per e-fold), or
-at ``hold_max`` whatever the spin. The landing spot comes from
-:class:`~quad_emergency.core.landing.LandingSiteMap` (built once per map) within the energy
-horizon of the relaxed-hover power; the path from :class:`~quad_emergency.core.planning.Planner`
-(RRT* "until found", taut shortening). The path is flown with a
-speed profile (:class:`TimedPath`): ``cruise_speed`` along each segment, slower where the
-descent rate would exceed ``descent_speed`` (both from config/landing.yaml, the speeds the
-energy horizon assumed) and at corners, the last, vertical leg from ``approach_height`` at
-``touchdown_speed``, and speed changes limited to ``path_acceleration``. A failure of the
-landing search or the planner is not fatal: the vehicle then descends where it is, and
-:attr:`EmergencyGuidance.events` records why.
+At the declaration the guidance publishes a plan request from where the vehicle is; the
+selector answers with the landing spot of eq. (path_cost) within the energy horizon, the planner
+with an RRT* path to it (both in their own components, so their latency costs time while the
+vehicle holds). The path is flown once the yaw rate has reached ``spin_fraction`` of the relaxed
+hover's (from the controller's trim) and at least ``hold_min`` after the declaration, or at
+``hold_max`` whatever the spin, with a speed profile (:class:`TimedPath`): ``cruise_speed``
+along each segment, slower where the descent rate would exceed ``descent_speed`` (both from
+config/landing.yaml, the speeds the energy horizon assumed) and at corners, the last, vertical
+leg from ``approach_height`` at ``touchdown_speed``, and speed changes limited to
+``path_acceleration``.
+
+Fallbacks (each recorded in :attr:`GuidanceComponent.events` with the reason): when the
+selector or the planner answers with an error, or nothing answers within ``answer_timeout``,
+the vehicle descends where it is (DESCEND) only if the column below it is free of obstacles
+grown by ``descent_margin`` down to the ground; otherwise it holds its relaxed hover where it
+is (SAFE_HOLD, the documented safe state while any energy remains). It never descends into an
+obstacle.
 
 Everything is explicit state and time comes in as an argument, so a ROS node can drive it.
 """
@@ -28,17 +35,20 @@ Everything is explicit state and time comes in as an argument, so a ROS node can
 from dataclasses import dataclass
 import math
 import os
-import time
 
 import numpy as np
 
 from .fileio import ConfigError, Fields, load_yaml_mapping
-from .landing import LandingError, LandingSiteMap, load_landing_config
+from .graph import Component
+from .landing import load_landing_config
 from .maps import load_map
-from .planning import Planner, PlannerConfig, PlanningError
-from .trim import solve_relaxed_hover
+from .signals import ERROR, GuidanceState, PlanRequest, Setpoint
+from .topics import (FAULT, GUIDANCE, LANDING_SPOT, ODOM, PATH, PLAN_REQUEST, SETPOINT, STATE,
+                     STATUS, TRIM)
 
 HOLD, STABILIZE, FOLLOW, TOUCHDOWN = 'hold', 'stabilize', 'follow', 'touchdown'
+DESCEND, SAFE_HOLD = 'descend', 'safe_hold'
+PHASES = (HOLD, STABILIZE, FOLLOW, DESCEND, SAFE_HOLD, TOUCHDOWN)
 
 
 class MissionConfigError(ConfigError):
@@ -59,6 +69,9 @@ class MissionConfig:
     margin: float = 10.0              # [m] obstacle inflation of the planner
     approach_height: float = 10.0     # [m] height of the final vertical leg (planner floor)
     path_acceleration: float = 0.5    # [m/s^2] limit on the setpoint's speed changes
+    answer_timeout: float = 20.0      # [s] after the request: no spot/path by then -> fallback
+    descent_margin: float = 2.0       # [m] lateral clearance of a descent in place
+    setpoint_period: float = 0.01     # [s] between setpoints (the controller extrapolates)
 
 
 _KEYS = tuple(MissionConfig.__dataclass_fields__)
@@ -76,7 +89,7 @@ def mission_config_from_mapping(data, where='mission'):
             values[key] = f.text(key)
         elif key == 'planner_seed':
             values[key] = f.integer(key, minimum=0)
-        elif key in ('margin',):
+        elif key in ('margin', 'descent_margin'):
             values[key] = f.real(key, nonnegative=True)
         else:
             values[key] = f.real(key, positive=True)
@@ -181,165 +194,225 @@ class TimedPath:
         return a + along * direction, (v0 + accel * dt) * direction
 
 
-class EmergencyGuidance:
+class GuidanceComponent(Component):
     """Position setpoints for the emergency landing (see the module docstring).
 
     Parameters
     ----------
-    vehicle : Vehicle
-    obstacle_map : ObstacleMap
     hold_position_w : array (3,)
         Where to hover before the failure [m; world ENU].
+    obstacle_map : ObstacleMap
+        For the fallback's column check (descend in place only where the column is free,
+        :meth:`~quad_emergency.core.planning.Planner.descent_free`).
     config : MissionConfig, optional
     landing_config : LandingConfig, optional
-        Default config/landing.yaml (spot search, energy horizon, cruise/descent speeds).
+        Default config/landing.yaml (the cruise and descent speeds of the flight plan).
     """
 
-    def __init__(self, vehicle, obstacle_map, hold_position_w, config=None,
-                 landing_config=None):
-        self.vehicle = vehicle
+    name = GUIDANCE
+    inputs = (ODOM, FAULT, TRIM, LANDING_SPOT, PATH, STATUS)
+    outputs = (SETPOINT, PLAN_REQUEST, STATE)
+
+    def __init__(self, hold_position_w, obstacle_map, config=None, landing_config=None):
+        from .planning import Planner
         self.map = obstacle_map
+        self._column = Planner(obstacle_map, margin=0.0, floor_clearance=0.0)
         self.config = config or MissionConfig()
         self.landing = landing_config or load_landing_config()
-        t0 = time.perf_counter()
-        self.site = LandingSiteMap.from_map(obstacle_map, self.landing.resolution)
-        self.site_build_ms = (time.perf_counter() - t0) * 1e3
-        self.planner = Planner(obstacle_map, PlannerConfig(
-            margin=self.config.margin, floor_clearance=self.config.approach_height,
-            max_time_s=self.config.planner_time))
         self.hold_w = np.asarray(hold_position_w, dtype=float)
+        self.ground_z = float(obstacle_map.bounds.min[2])
         self.phase = HOLD
+        self.odom = None
+        self.next_setpoint = -math.inf
         self.declared_at = None
         self.failed_rotors = ()
         self.trim = None
+        self.request = None
         self.spot = None
-        self.plan = None
-        self.path = None
-        self.ground_z = float(obstacle_map.bounds.min[2])
-        self.events = []          # (t [s], phase, message)
-        self.planning_ms = None
-        self.stabilize_z_min = math.inf        # [m] lowest altitude before planning
-        self.stabilize_z_start = None          # [m] altitude at the declaration
-        self.max_tracking_error = 0.0          # [m] |position - setpoint| along the path
+        self.path_points = None
+        self.failure = None                 # the ComponentStatus of a refused request
+        self.path = None                    # the TimedPath flown (FOLLOW or DESCEND)
+        self.events = []                    # (t [s], phase, message)
+        self.stabilize_z_min = math.inf     # [m] lowest altitude before the path is flown
+        self.stabilize_z_start = None       # [m] altitude at the declaration
+        self.max_tracking_error = 0.0       # [m] |position - setpoint| along the path
 
-    # -- the per-tick call ---------------------------------------------------------------------
-    def setpoint(self, t, odom, declared_at=None, failed_rotors=()):
-        """Return (position [m], velocity feed-forward [m/s]) in world ENU at time ``t`` [s].
+    def start(self, t):
+        """Publish the initial phase."""
+        return [(STATE, GuidanceState(t, self.phase))]
 
-        Parameters
-        ----------
-        t : float
-            Time [s].
-        odom : OdometrySample
-            Current state estimate.
-        declared_at : float or None
-            Time the failure was declared to the controller [s] (None: no failure yet).
-        failed_rotors : tuple of int
-            The declared rotors (1-based).
-        """
-        if self.phase == HOLD:
-            if declared_at is None:
-                return self.hold_w.copy(), np.zeros(3)
-            self._declare(t, declared_at, failed_rotors, odom)
-        if self.phase == STABILIZE:
-            self.stabilize_z_min = min(self.stabilize_z_min, float(odom.pos_w[2]))
-            if self._ready(t, odom):
-                self._plan(t, odom)
-            else:
-                return self.hold_w.copy(), np.zeros(3)
-        pos, vel = self.path.sample(t)
-        if self.phase == FOLLOW:
-            self.max_tracking_error = max(self.max_tracking_error,
-                                          float(np.linalg.norm(odom.pos_w - pos)))
-        if t >= self.path.t0 + self.path.duration:
-            if self.phase != TOUCHDOWN:
-                self.phase = TOUCHDOWN
-                self.events.append((t, TOUCHDOWN, 'end of path: sinking to contact'))
-            sink = self.config.touchdown_speed * (t - self.path.t0 - self.path.duration)
-            pos = pos - np.array([0.0, 0.0, min(sink, 2.0)])
-            vel = np.array([0.0, 0.0, -self.config.touchdown_speed if sink < 2.0 else 0.0])
-        return pos, vel
+    # -- inputs --------------------------------------------------------------------------------
+    def handle(self, topic_name, sample, t):
+        """React to odometry (phases, setpoints), the fault, the trim and the answers."""
+        if topic_name == ODOM:
+            self.odom = sample
+            out = self._advance(sample.t)
+            if sample.t >= self.next_setpoint - 1e-9:
+                out += self._setpoint(sample.t)
+            return out
+        if topic_name == FAULT:
+            return self._fault(sample, t)
+        if topic_name == TRIM:
+            self.trim = sample
+        elif self.request is None or sample.request_t != self.request.t:
+            return []                       # an answer to another (older) request
+        elif topic_name == LANDING_SPOT:
+            self.spot = sample
+        elif topic_name == PATH:
+            self.path_points = np.asarray(sample.points, dtype=float)
+        elif sample.level == ERROR and self.failure is None:
+            self.failure = sample
+            self._event(t, f'{sample.source}: {sample.code}: {sample.message}')
+        return []
+
+    def _fault(self, status, t):
+        if status.imu_fault:
+            self._event(t, f'IMU not trusted: {status.imu_fault}')
+        if not status.fault:
+            return []
+        if self.phase != HOLD:
+            if tuple(status.failed_rotors) != self.failed_rotors:
+                self.failed_rotors = tuple(status.failed_rotors)
+                self._event(t, f'further failure: rotor(s) {list(self.failed_rotors)}')
+            return []
+        at = status.detected_at if status.detected_at is not None else status.t
+        self.declared_at = float(at)
+        self.failed_rotors = tuple(status.failed_rotors)
+        here = self.odom.pos_w if self.odom is not None else self.hold_w
+        self.stabilize_z_start = float(here[2])
+        self.request = PlanRequest(self.declared_at, np.array(here, dtype=float))
+        out = self._enter(t, STABILIZE, f'failure of rotor(s) {list(self.failed_rotors)} '
+                                        f'declared; holding while spinning up')
+        out.append((PLAN_REQUEST, self.request))
+        return out
 
     # -- phases --------------------------------------------------------------------------------
-    def _declare(self, t, declared_at, failed_rotors, odom):
-        self.phase = STABILIZE
-        self.declared_at = float(declared_at)
-        self.failed_rotors = tuple(failed_rotors)
-        self.stabilize_z_start = float(odom.pos_w[2])
-        self.trim = solve_relaxed_hover(self.vehicle, self.failed_rotors, 0.0)
-        self.events.append((t, STABILIZE, f'failure of rotor(s) {list(self.failed_rotors)} '
-                                          f'declared; holding while spinning up'))
+    def _event(self, t, message):
+        self.events.append((float(t), self.phase, message))
 
-    def _ready(self, t, odom):
+    def _enter(self, t, phase, message):
+        self.phase = phase
+        self._event(t, message)
+        return [(STATE, GuidanceState(t, phase))]
+
+    def _ready(self, t):
         since = t - self.declared_at
         if since >= self.config.hold_max:
             return True
         if since < self.config.hold_min:
             return False
-        r_bar = self.trim.omega_body[2] if self.trim.feasible else math.nan
-        return math.isfinite(r_bar) and abs(odom.omega_b[2]) >= \
-            self.config.spin_fraction * abs(r_bar)
+        trim = self.trim
+        if trim is None or not trim.feasible or not math.isfinite(trim.yaw_rate):
+            return False
+        return abs(self.odom.omega_b[2]) >= self.config.spin_fraction * abs(trim.yaw_rate)
 
-    def _plan(self, t, odom):
-        """Choose the spot and the path from the current position; fall back to descending."""
-        here = np.asarray(odom.pos_w, dtype=float)
-        power = self.trim.power if self.trim.feasible else None
-        target, points = None, None
-        t0 = time.perf_counter()
-        try:
-            horizon = self.landing.horizon(power, here[2] - self.ground_z) \
-                if power is not None else math.inf
-            self.spot = self.site.select(here, horizon=horizon, a=self.landing.a,
-                                         b=self.landing.b,
-                                         min_clearance=self.landing.min_clearance)
-            target = np.array(self.spot.spot_w)
-            self.events.append((t, FOLLOW, f'landing spot ({target[0]:g}, {target[1]:g}, '
-                                           f'{target[2]:g}) m, clearance '
-                                           f'{self.spot.clearance:.1f} m, horizon '
-                                           f'{horizon:.0f} m'))
-        except LandingError as exc:
-            self.events.append((t, FOLLOW, f'no landing spot ({exc}); descending in place'))
-        if target is not None:
-            try:
-                self.plan = self.planner.plan(here, target, planner=self.config.planner,
-                                              until_found=True, seed=self.config.planner_seed)
-                if self.plan.found:
-                    points = self.plan.path
-                    self.events.append((t, FOLLOW, f'path {self.plan.length:.1f} m '
-                                                   f'({len(points)} points, raw '
-                                                   f'{self.plan.raw_length:.1f} m) in '
-                                                   f'{self.plan.time_ms:.0f} ms'))
-                else:
-                    self.events.append((t, FOLLOW, f'no path: {self.plan.reason}; '
-                                                   f'descending in place'))
-            except PlanningError as exc:
-                self.events.append((t, FOLLOW, f'planning refused: {exc}; descending in '
-                                               f'place'))
-        self.planning_ms = (time.perf_counter() - t0) * 1e3
-        if points is None:
-            points = np.array([here, [here[0], here[1], self.ground_z]])
-        self.path = TimedPath.from_path(points, t, self.landing.cruise_speed,
-                                        self.landing.descent_speed,
-                                        self.config.touchdown_speed,
-                                        self.config.path_acceleration)
-        self.phase = FOLLOW
+    def _advance(self, t):
+        """Move between phases at odometry time ``t`` [s]; return STATE samples."""
+        if self.phase == STABILIZE:
+            self.stabilize_z_min = min(self.stabilize_z_min, float(self.odom.pos_w[2]))
+            if not self._ready(t):
+                return []
+            if self.path_points is not None:
+                return self._follow(t)
+            if self.failure is not None:
+                return self._fallback(t, f'{self.failure.source} refused the request')
+            if t - self.request.t >= self.config.answer_timeout:
+                return self._fallback(t, f'no path within {self.config.answer_timeout:g} s '
+                                         f'of the request')
+            return []
+        if self.phase in (FOLLOW, DESCEND) and t >= self.path.t0 + self.path.duration:
+            return self._enter(t, TOUCHDOWN, 'end of path: sinking to contact')
+        return []
+
+    def _timed(self, points, t):
+        return TimedPath.from_path(points, t, self.landing.cruise_speed,
+                                   self.landing.descent_speed, self.config.touchdown_speed,
+                                   self.config.path_acceleration)
+
+    def _follow(self, t):
+        here = np.asarray(self.odom.pos_w, dtype=float)
+        self.path = self._timed(np.vstack([here, self.path_points]), t)
+        return self._enter(t, FOLLOW, f'flying the path to {_xyz(self.path_points[-1])} '
+                                      f'({self.path.duration:.0f} s)')
+
+    def _fallback(self, t, why):
+        here = np.asarray(self.odom.pos_w, dtype=float)
+        column = self._column.descent_free(here, self.config.descent_margin)
+        if column.free:
+            approach = self.ground_z + self.config.approach_height    # last leg: touchdown speed
+            legs = [here] + ([[here[0], here[1], approach]] if here[2] > approach else []) \
+                + [[here[0], here[1], self.ground_z]]
+            self.path = self._timed(legs, t)
+            return self._enter(t, DESCEND, f'{why}: the column below is free; descending in '
+                                           f'place')
+        self.hold_w = here
+        return self._enter(t, SAFE_HOLD, f"{why}: the column below meets obstacle "
+                                         f"'{column.obstacle.name}'; holding the relaxed hover at "
+                                         f'{_xyz(here)} (safe state)')
+
+    # -- setpoints -----------------------------------------------------------------------------
+    def _setpoint(self, t):
+        self.next_setpoint = t + self.config.setpoint_period
+        if self.phase in (HOLD, STABILIZE, SAFE_HOLD):
+            return [(SETPOINT, Setpoint(t, self.hold_w.copy(), np.zeros(3)))]
+        pos, vel = self.path.sample(t)
+        if self.phase in (FOLLOW, DESCEND):
+            self.max_tracking_error = max(self.max_tracking_error,
+                                          float(np.linalg.norm(self.odom.pos_w - pos)))
+        else:                                                   # TOUCHDOWN
+            sink = self.config.touchdown_speed * (t - self.path.t0 - self.path.duration)
+            pos = pos - np.array([0.0, 0.0, min(sink, 2.0)])
+            vel = np.array([0.0, 0.0, -self.config.touchdown_speed if sink < 2.0 else 0.0])
+        return [(SETPOINT, Setpoint(t, pos, vel))]
 
     def report(self):
         """Return a JSON-ready dict of the mission's decisions."""
         out = {'phase': self.phase, 'declared_at': self.declared_at,
                'events': [{'t': t, 'phase': p, 'message': m} for t, p, m in self.events],
-               'site_build_ms': self.site_build_ms, 'planning_ms': self.planning_ms,
                'max_tracking_error': self.max_tracking_error}
         if self.stabilize_z_start is not None and math.isfinite(self.stabilize_z_min):
             out['altitude_loss_before_planning'] = self.stabilize_z_start - self.stabilize_z_min
         if self.spot is not None:
             out.update(landing_spot=list(self.spot.spot_w), clearance=self.spot.clearance,
                        spot_cost=self.spot.cost, horizon=self.spot.horizon)
-        if self.plan is not None and self.plan.found:
-            out.update(path=self.plan.path.tolist(), path_length=self.plan.length,
-                       raw_path_length=self.plan.raw_length, plan_query_ms=self.plan.time_ms)
+        if self.path_points is not None:
+            out['path'] = self.path_points.tolist()
+        if self.failure is not None:
+            out['refusal'] = {'source': self.failure.source, 'code': self.failure.code,
+                              'message': self.failure.message}
         if self.path is not None:
-            out.update(flight_plan_duration=self.path.duration)
+            out['flight_plan_duration'] = self.path.duration
+        return out
+
+
+def _xyz(p):
+    return f'({p[0]:.1f}, {p[1]:.1f}, {p[2]:.1f}) m'
+
+
+@dataclass
+class Mission:
+    """The components of one emergency landing (for reports and figures)."""
+
+    map: object
+    guidance: GuidanceComponent
+    selector: object
+    planner: object
+    site_build_ms: float
+
+    def report(self, result):
+        """Return the summary's ``mission`` entry: the guidance's decisions and timings."""
+        out = self.guidance.report()
+        res = self.planner.result
+        if res is not None and res.found:
+            out.update(path_length=res.length, raw_path_length=res.raw_length,
+                       plan_query_ms=res.time_ms)
+        wall = result.bus.slow_wall if result.bus is not None else {}
+        out['site_build_ms'] = self.site_build_ms
+        out['selector_ms'] = 1e3 * sum(wall.get(self.selector.name, []))
+        out['planner_ms'] = 1e3 * sum(wall.get(self.planner.name, []))
+        out['planning_ms'] = out['selector_ms'] + out['planner_ms']
+        if len(result.log):
+            out['min_obstacle_clearance'] = float(self.map.clearance(result.log[:, 1:4]).min())
         return out
 
 
@@ -349,21 +422,39 @@ PAPER_START_W = (500.0, 500.0, 550.0)
 
 def run_mission(map_path=None, start_w=PAPER_START_W, failed_rotors=(4,), failure_time=2.0,
                 duration=900.0, vehicle=None, config=None, landing_config=None,
-                sim_config=None, detection='detector', noise=None, seed=None, wind=None):
-    """Simulate the whole emergency landing; return (ScenarioResult, EmergencyGuidance).
+                sim_config=None, detection='detector', noise=None, seed=None, wind=None,
+                slow_latency='measured'):
+    """Simulate the whole emergency landing; return (ScenarioResult, Mission).
 
     The vehicle hovers at ``start_w`` on four rotors; ``failed_rotors`` stop at
     ``failure_time`` (spinning down with the motor lag); the detector (or the oracle) tells the
-    controller; :class:`EmergencyGuidance` holds, picks the spot, plans and flies it down; the
-    run ends at ground contact (``outcome`` landed/crashed), a collision with the map, or
-    ``duration``. The summary gains a ``mission`` entry (:meth:`EmergencyGuidance.report`).
+    controller and the guidance; the selector and the planner answer the guidance's request
+    (their compute time costs simulated time, ``slow_latency``); the guidance flies the path
+    down. Every part is a component of the graph on the in-process bus, wired as the ROS
+    nodes are. The run ends at ground contact (``outcome`` landed/crashed), a collision with
+    the map, or ``duration``. The summary gains a ``mission`` entry (:meth:`Mission.report`).
     """
+    import time
+    from .components import LandingSpotComponent, PlannerComponent
+    from .landing import LandingSiteMap
+    from .planning import Planner, PlannerConfig
     from .scenario import Scenario, run_scenario
     from .vehicle import _find_data_file, load_vehicle
     vehicle = vehicle or load_vehicle()
+    config = config or load_mission_config()
+    landing_config = landing_config or load_landing_config()
     map_path = os.fspath(map_path or _find_data_file('maps', 'paper_city.yaml'))
     obstacle_map = load_map(map_path)
-    guidance = EmergencyGuidance(vehicle, obstacle_map, start_w, config, landing_config)
+    t0 = time.perf_counter()
+    site = LandingSiteMap.from_map(obstacle_map, landing_config.resolution)
+    site_ms = (time.perf_counter() - t0) * 1e3
+    planner = Planner(obstacle_map, PlannerConfig(
+        margin=config.margin, floor_clearance=config.approach_height,
+        max_time_s=config.planner_time))
+    mission = Mission(
+        obstacle_map, GuidanceComponent(start_w, obstacle_map, config, landing_config),
+        LandingSpotComponent(site, landing_config),
+        PlannerComponent(planner, config.planner, config.planner_seed), site_ms)
     scenario = Scenario(
         name='emergency_landing',
         description=f'rotor(s) {list(failed_rotors)} fail at {failure_time} s over '
@@ -372,12 +463,14 @@ def run_mission(map_path=None, start_w=PAPER_START_W, failed_rotors=(4,), failur
         failed_rotor=tuple(failed_rotors), failure_time=failure_time, detection=detection,
         map=map_path, noise=noise, seed=seed, wind=None if wind is None else tuple(wind),
         log_rate=20.0)
-    result = run_scenario(scenario, vehicle, sim_config, guidance=guidance)
-    report = guidance.report()
-    report['min_obstacle_clearance'] = float(obstacle_map.clearance(result.log[:, 1:4]).min())
-    result.summary['mission'] = report
-    return result, guidance
+    result = run_scenario(scenario, vehicle, sim_config, guidance=mission.guidance,
+                          components=(mission.selector, mission.planner),
+                          slow_latency=slow_latency)
+    result.summary['mission'] = mission.report(result)
+    return result, mission
 
 
-__all__ = ['EmergencyGuidance', 'MissionConfig', 'MissionConfigError', 'PAPER_START_W',
-           'TimedPath', 'load_mission_config', 'mission_config_from_mapping', 'run_mission']
+__all__ = ['DESCEND', 'FOLLOW', 'GuidanceComponent', 'HOLD', 'Mission', 'MissionConfig',
+           'MissionConfigError', 'PAPER_START_W', 'PHASES', 'SAFE_HOLD', 'STABILIZE',
+           'TOUCHDOWN', 'TimedPath', 'load_mission_config',
+           'mission_config_from_mapping', 'run_mission']

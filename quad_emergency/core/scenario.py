@@ -55,7 +55,6 @@ sim_time, wall_time, real_time_factor
 """
 
 from dataclasses import dataclass, field, replace
-import math
 import os
 import time
 
@@ -66,7 +65,6 @@ from .fileio import ConfigError, Fields, load_yaml_mapping, to_jsonable
 from .rotation import quat_from_two_vectors
 from .sim import (DECAY_MODES, SimConfig, SimulationDiverged, Simulator, load_sim_config,
                   sim_config_from_mapping)
-from .signals import RotorSpeeds
 from .trim import nominal_hover_speeds, solve_relaxed_hover
 
 TRAJECTORY_COLUMNS = ('t', 'x', 'y', 'z', 'vx', 'vy', 'vz', 'qw', 'qx', 'qy', 'qz',
@@ -282,6 +280,7 @@ class ScenarioResult:
     fault_declared_at: float = None  # [s] when the controller was told (None: never)
     declared_rotors: tuple = ()
     error: str = None                # message of a divergence, if any
+    bus: object = None               # the InProcessBus that ran (components, message counts)
 
 
 def initial_state(scenario, vehicle):
@@ -331,8 +330,13 @@ def make_controller(scenario, vehicle, trim_command):
 
 
 def run_scenario(scenario, vehicle=None, sim_config=None, controller=None, detector=None,
-                 guidance=None):
+                 guidance=None, components=(), slow_latency='measured'):
     """Simulate ``scenario`` in closed loop and return a :class:`ScenarioResult`.
+
+    The simulator, the detector (or the oracle), the setpoint source and the controller are
+    the graph's components (:mod:`.components`) on an in-process bus (:mod:`.graph`), wired by
+    the topic contract exactly as the ROS nodes are; a :class:`~.recorder.FlightRecorder`
+    scores the flight.
 
     Parameters
     ----------
@@ -348,11 +352,19 @@ def run_scenario(scenario, vehicle=None, sim_config=None, controller=None, detec
         ``update_imu(ImuSample)``, ``update_telemetry(RotorSpeeds)``,
         ``update_command(RotorSpeeds)`` and ``status() -> FaultStatus``; default for
         ``detection: detector``: a RotorFailureDetector with config/detection.yaml.
-    guidance : object, optional
-        ``setpoint(t, odom, declared_at, declared_rotors) -> (position, velocity)`` asked at
-        every control tick instead of the scenario's own setpoint (e.g. the emergency landing
-        of :class:`~quad_emergency.core.mission.EmergencyGuidance`).
+    guidance : Component, optional
+        The setpoint source in place of the scenario's own schedule (e.g. the emergency
+        landing's :class:`~quad_emergency.core.mission.GuidanceComponent`).
+    components : sequence of Component
+        More components on the bus (e.g. the landing-spot selector and the planner).
+    slow_latency : float or 'measured'
+        Delay of the slow components' outputs (see :class:`~.graph.InProcessBus`).
     """
+    from .components import (ControllerComponent, DetectorComponent, OracleDetectorComponent,
+                             ScenarioSetpointComponent, SimulatorComponent)
+    from .graph import InProcessBus
+    from .recorder import FlightRecorder
+    from .sim import Touchdown
     if vehicle is None:
         from .vehicle import load_vehicle
         vehicle = load_vehicle()
@@ -365,111 +377,47 @@ def run_scenario(scenario, vehicle=None, sim_config=None, controller=None, detec
     if scenario.detection == 'detector' and detector is None:
         from .detection import RotorFailureDetector
         detector = RotorFailureDetector(vehicle)
-    use_detector = scenario.detection == 'detector'
-    control_error = _control_error()
     sim = Simulator(vehicle, cfg, state)
     rotors = scenario.failure_rotors
     complete = bool(rotors) and scenario.failure_efficiency == 0.0
     if rotors:
         sim.schedule_failure(rotors, scenario.failure_time, scenario.failure_efficiency,
                              scenario.failure_decay)
-    declare_at = scenario.failure_time + scenario.detection_delay \
-        if complete and scenario.detection == 'oracle' else math.inf
     obstacles = None
     if scenario.map is not None:
         from .maps import load_map
         obstacles = load_map(scenario.map)
 
-    dt = cfg.dt
-    n_steps = int(round(scenario.duration / dt))
-    period = float(getattr(controller, 'period', dt))
-    log_every = max(1, int(round(1.0 / (scenario.log_rate * dt))))
-    nx, ny, nz = (float(c) for c in n_bar)
-    t_inj = None
-    z_inj = None
-    max_loss = 0.0
-    cos_tilt_min = 1.0
-    declared_at, declared = None, ()
-    frozen_at = None
-    collision = None
+    parts = [SimulatorComponent(sim, battery_period=None)]
+    if detector is not None:
+        parts.append(DetectorComponent(detector, declare=scenario.detection == 'detector'))
+    if complete and scenario.detection == 'oracle':
+        parts.append(OracleDetectorComponent(rotors, scenario.failure_time,
+                                             scenario.detection_delay))
+    parts.append(guidance or ScenarioSetpointComponent(scenario))
+    parts.append(ControllerComponent(controller, vehicle))
+    parts += list(components)
+    recorder = FlightRecorder(rotors, scenario.failure_time, n_bar, scenario.log_rate,
+                              obstacles)
+    parts.append(recorder)
+    bus = InProcessBus(parts, slow_latency=slow_latency)
     error = None
-    rows, sps, tilts = [], [], []
-    cmd = trim_cmd
-    next_ctrl = sim.t
-    sp, sp_vel = scenario.setpoint(sim.t)
-    moving, sp_key = any(scenario.cruise_velocity), None
-    imu_t = esc_t = None
     wall0 = time.perf_counter()
     try:
-        for k in range(n_steps + 1):
-            t = sim.t
-            s = sim.state_floats
-            if t_inj is None and rotors and t >= scenario.failure_time - 1e-9:
-                t_inj, z_inj = t, s[2]          # the simulator applies it in this step
-                cos_tilt_min = 1.0
-            qw, qx, qy, qz = s[6], s[7], s[8], s[9]
-            cos_tilt = 2.0 * (qx * qz - qw * qy) * nx + 2.0 * (qy * qz + qw * qx) * ny \
-                + (1.0 - 2.0 * (qx * qx + qy * qy)) * nz               # (R n_bar)_z
-            if cos_tilt < cos_tilt_min:
-                cos_tilt_min = cos_tilt
-            if z_inj is not None and z_inj - s[2] > max_loss:
-                max_loss = z_inj - s[2]
-            if k % log_every == 0 or k == n_steps:
-                rows.append([t] + s)
-                sps.append(sp)
-                tilts.append(math.degrees(math.acos(max(-1.0, min(1.0, cos_tilt)))))
-                if obstacles is not None:
-                    hit = obstacles.obstacle_at(s[0:3])
-                    if hit is not None:
-                        collision = hit.name
-                        break
-            if k == n_steps or sim.on_ground:
-                break
-            tick = t >= next_ctrl - 1e-9
-            if detector is not None and sim.imu_time != imu_t:
-                imu_t = sim.imu_time
-                detector.update_imu(sim.imu())
-                esc = sim.esc_telemetry()
-                if esc.t != esc_t:
-                    esc_t = esc.t
-                    detector.update_telemetry(esc)
-                status = detector.status()
-                if use_detector and status.fault and not declared:
-                    declared, declared_at = tuple(status.failed_rotors), t
-                    controller.declare_failure(declared, t)
-                    tick = True
-            if not declared and t >= declare_at - 1e-9:
-                declared, declared_at = rotors, t
-                controller.declare_failure(rotors, t)
-                tick = True
-            if tick:
-                if declared_at is not None and frozen_at is None:
-                    frozen_at = declared_at
-                odom = sim.odometry()
-                key = (t >= scenario.goal_time, frozen_at)
-                if guidance is not None:
-                    sp, sp_vel = guidance.setpoint(t, odom, declared_at, declared)
-                elif moving or key != sp_key:   # a constant setpoint is built once
-                    sp, sp_vel = scenario.setpoint(t, frozen_at)
-                    sp_key = key
-                cmd = controller.update(t, odom, sp, sp_vel)
-                next_ctrl = t + period
-                if detector is not None:
-                    detector.update_command(RotorSpeeds(t, np.asarray(cmd)))
-            sim.step(cmd)
-    except (SimulationDiverged, ArithmeticError, control_error) as exc:
+        bus.run(until=scenario.duration, stop=lambda: recorder.done)
+    except (SimulationDiverged, ArithmeticError, _control_error()) as exc:
         error = f'{type(exc).__name__}: {exc}'
     wall = time.perf_counter() - wall0
+    recorder.finish()
 
-    log = np.array(rows)
+    td = recorder.touchdown
     result = ScenarioResult(
-        scenario=scenario, summary={}, log=log, setpoints=np.array(sps), tilt=np.array(tilts),
-        touchdown=sim.touchdown, fault_declared_at=declared_at, declared_rotors=declared,
-        error=error)
-    context = dict(sim=sim, wall=wall, t_inj=t_inj, max_loss=max_loss,
-                   peak_tilt=math.degrees(math.acos(max(-1.0, min(1.0, cos_tilt_min)))),
-                   collision=collision)
-    result.summary = build_summary(result, context)
+        scenario=scenario, summary={}, log=np.array(recorder.rows),
+        setpoints=np.array(recorder.setpoints), tilt=np.array(recorder.tilts),
+        touchdown=None if td is None else Touchdown(td.t, tuple(td.pos_w), tuple(td.vel_w)),
+        fault_declared_at=recorder.declared_at, declared_rotors=recorder.declared,
+        error=error, bus=bus)
+    result.summary = build_summary(result, recorder.context(wall))
     return result
 
 
@@ -533,7 +481,7 @@ SUMMARY_FIELDS = [
     ('peak_tilt', lambda res, ctx: ctx['peak_tilt']),
     ('settle_time', _settle_time),
     ('touchdown_speed', lambda res, ctx: res.touchdown.speed if res.touchdown else None),
-    ('energy_used', lambda res, ctx: ctx['sim'].energy),
+    ('energy_used', lambda res, ctx: ctx['energy']),
     ('sim_time', lambda res, ctx: float(res.log[-1, 0] - res.log[0, 0])),
     ('wall_time', lambda res, ctx: ctx['wall']),
     ('real_time_factor', _real_time_factor),

@@ -26,6 +26,8 @@ Models (docs/simulator.md has the equations and numbers):
   + an optional discrete 1-cosine gust.
 * Ground: a plane at ``ground_height``; touchdown (z at or below it while descending) is
   interpolated inside the step, recorded, and the body stops there (no bounce, no lift-off).
+* Battery: holds ``battery_energy`` at the start and loses the motor energy of eq.
+  (motor_power) (no conversion losses); empty, it stops every motor.
 """
 
 from dataclasses import dataclass, fields, replace
@@ -36,7 +38,7 @@ import numpy as np
 
 from .dynamics import STATE_SIZE, QuadrotorModel, make_state
 from .fileio import ConfigError, Fields, load_yaml_mapping, replace_from_mapping
-from .signals import ImuSample, OdometrySample, RotorSpeeds
+from .signals import BatterySample, ImuSample, OdometrySample, RotorSpeeds
 
 DECAY_MODES = ('lag', 'instant')
 _EPS_T = 1e-9     # [s] tolerance when comparing times (sample ticks, event times)
@@ -77,6 +79,8 @@ class SimConfig:
     failure_decay: str = 'lag'                        # 'lag' or 'instant'
     motor_stop_speed: float = 5.0                     # [rad/s] a motor told 0 stops below it
     ground_height: float = 0.0                        # [m] world z of the ground plane
+    battery_energy: float = 20000.0                   # [J] energy in the battery at the start
+    battery_voltage: float = 11.1                     # [V] terminal voltage (3S LiPo)
     seed: int = 0
 
     def __post_init__(self):
@@ -98,7 +102,8 @@ _VECTOR_KEYS = ('gyro_bias', 'accel_bias', 'wind', 'turbulence_std', 'turbulence
 def _validate(c):
     """Check a :class:`SimConfig` (raise SimConfigError naming the key and value)."""
     f = Fields(c.as_dict(), 'sim', SimConfigError)
-    for key in ('dt', 'imu_rate', 'odometry_rate', 'esc_rate', 'gust_duration'):
+    for key in ('dt', 'imu_rate', 'odometry_rate', 'esc_rate', 'gust_duration',
+                'battery_energy', 'battery_voltage'):
         f.real(key, positive=True)
     for key in ('gyro_noise', 'accel_noise', 'position_noise', 'velocity_noise',
                 'attitude_noise', 'rate_noise', 'esc_noise', 'gust_start', 'motor_stop_speed'):
@@ -273,6 +278,7 @@ class Simulator:
         self._applied = []
         self._touchdown = None
         self._energy = 0.0
+        self._power = 0.0
         self._steps = 0
         self._turb = [0.0, 0.0, 0.0]
         if any(c.turbulence_std):
@@ -337,6 +343,13 @@ class Simulator:
     def energy(self):
         """Return the motor energy used so far, eq. (motor_power) integrated [J]."""
         return self._energy
+
+    @property
+    def battery(self):
+        """Return the battery state now (:class:`BatterySample`; energy never below 0)."""
+        c = self.config
+        left = max(0.0, c.battery_energy - self._energy)
+        return BatterySample(self._t, left, c.battery_energy, c.battery_voltage, self._power)
 
     @property
     def on_ground(self):
@@ -413,6 +426,8 @@ class Simulator:
             raise ValueError(f'dt must be > 0, got {dt!r}')
         while self._events and self._events[0].t <= self._t + _EPS_T:
             self._apply(self._events.pop(0))
+        if self._energy >= self.config.battery_energy:
+            rotor_cmd = (0.0, 0.0, 0.0, 0.0)        # the battery is empty: every motor stops
         self._cmd = cmd = self.limit_command(rotor_cmd)
         s = self._s
         s_new, _, energy = self.model.rk4(s, dt, cmd, self._wind, self._eff)
@@ -430,6 +445,7 @@ class Simulator:
             raise SimulationDiverged(f'state became non-finite at t = {self._t + dt:.4f} s')
         self._s = s_new
         self._energy += energy
+        self._power = energy / dt
         if dt == self.config.dt:
             self._n_base += 1
             self._t = self._t_base + self._n_base * dt
@@ -515,8 +531,17 @@ class Simulator:
     @property
     def imu_time(self):
         """Return the time [s] of the latest IMU sample (changes when a new one is taken)."""
-        rec = self._imu
-        return rec.t if isinstance(rec, ImuSample) else rec[0]
+        return _sample_time(self._imu)
+
+    @property
+    def odometry_time(self):
+        """Return the time [s] of the latest odometry sample."""
+        return _sample_time(self._odom)
+
+    @property
+    def esc_time(self):
+        """Return the time [s] of the latest ESC telemetry sample."""
+        return _sample_time(self._esc)
 
     def imu(self):
         """Return the latest IMU sample (gyro and specific force, body FLU) as ImuSample."""
@@ -579,6 +604,11 @@ class Simulator:
             speeds = [w + self.config.esc_noise * e for w, e in zip(speeds, n)]
         self._esc = RotorSpeeds(t, np.array(speeds))
         return self._esc
+
+
+def _sample_time(rec):
+    """Return the time of a sensor record (a built sample or its lazy tuple)."""
+    return rec[0] if isinstance(rec, tuple) else rec.t
 
 
 class SimulationDiverged(RuntimeError):

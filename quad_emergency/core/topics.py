@@ -138,3 +138,19 @@ def published_by(node):
 def subscribed_by(node):
     """Return the topics ``node`` subscribes to, in table order."""
     return tuple(t.name for t in TOPICS if node in t.subscribers)
+
+
+_QOS_TEXT = {SENSOR: 'best effort, keep last {d}', COMMAND: 'reliable, keep last {d}',
+             LATCHED: 'reliable, transient local, keep last {d}',
+             EVENTS: 'reliable, transient local, keep last {d}'}
+
+
+def markdown_table():
+    """Return the contract as the Markdown table of docs/ros.md (a test holds them equal)."""
+    rows = ['| topic | type | QoS | rate | frame | publisher | subscribers | carries |',
+            '|---|---|---|---|---|---|---|---|']
+    for t in TOPICS:
+        rows.append(f'| `{t.name}` | {t.msg_type} | {_QOS_TEXT[t.qos].format(d=t.depth)} | '
+                    f'{t.rate} | {t.frame or "-"} | {t.publisher} | '
+                    f'{", ".join(t.subscribers) or "(recorders, tools)"} | {t.description} |')
+    return '\n'.join(rows) + '\n'

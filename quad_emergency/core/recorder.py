@@ -1,0 +1,149 @@
+"""Score a flight from its topics: the trajectory log and the summary of ``summary.json``.
+
+:class:`FlightRecorder` is a listening component: it hears the simulator's noise-free state
+(``/sim/truth``), the setpoints, the fault status, the battery and the touchdown, and keeps
+what the summary (:data:`~quad_emergency.core.scenario.SUMMARY_FIELDS`) is computed from. The
+in-process runner adds it to the bus; the ROS launcher feeds it from a probe node, so both
+score a flight the same way. With truth on every simulator step (in process) the extrema are
+exact; over DDS they are taken on the truth samples published (100 Hz by default).
+"""
+
+import math
+
+import numpy as np
+
+from .graph import Component
+from .topics import BATTERY, FAULT, ROTOR_SPEEDS, SETPOINT, TOUCHDOWN, TRUTH
+
+_EPS_T = 1e-9
+
+
+class FlightRecorder(Component):
+    """Record and score one flight (see the module docstring).
+
+    Parameters
+    ----------
+    failure_rotors : tuple
+        The rotors the scenario makes fail (empty for none).
+    failure_time : float
+        When the failure is scheduled [s] (it takes effect at the first step at or after it).
+    n_bar_b : array (3,)
+        Spin axis the tilt is measured about after the failure [body FLU] (the relaxed hover's
+        n_bar; body z without a failure).
+    log_rate : float
+        [Hz] rows of the trajectory log (``TRAJECTORY_COLUMNS`` of the scenario module).
+    obstacle_map : ObstacleMap, optional
+        Logged positions inside an obstacle end the flight as a collision.
+    """
+
+    name = 'recorder'
+    inputs = (TRUTH, SETPOINT, FAULT, TOUCHDOWN, BATTERY, ROTOR_SPEEDS)
+    outputs = ()
+
+    def __init__(self, failure_rotors, failure_time, n_bar_b, log_rate, obstacle_map=None):
+        self.failure_rotors = tuple(failure_rotors)
+        self.failure_time = float(failure_time)
+        self.n_bar = tuple(float(c) for c in n_bar_b)
+        self.log_period = 1.0 / float(log_rate)
+        self.map = obstacle_map
+        self.rows, self.setpoints, self.tilts = [], [], []
+        self._next_log = -math.inf
+        self._last = None                 # (row, setpoint, tilt) of the newest truth sample
+        self.t_inj = None
+        self.z_inj = None
+        self.max_loss = 0.0
+        self.cos_tilt_min = 1.0
+        self.setpoint = None
+        self.speeds = (0.0, 0.0, 0.0, 0.0)
+        self.declared_at = None
+        self.declared = ()
+        self.battery = None
+        self.first_battery = None
+        self.touchdown = None
+        self.collision = None
+        self.t_first = None
+
+    @property
+    def done(self):
+        """Return True once the flight has ended (touchdown or collision)."""
+        return self.touchdown is not None or self.collision is not None
+
+    @property
+    def energy_used(self):
+        """Return the battery energy used since the first battery sample [J]."""
+        if self.battery is None:
+            return 0.0
+        return self.first_battery.capacity - self.battery.energy
+
+    def handle(self, topic_name, sample, t):
+        """Keep what the summary needs; log truth rows at the log rate."""
+        if topic_name == TRUTH:
+            self._truth(sample)
+        elif topic_name == SETPOINT:
+            self.setpoint = sample
+        elif topic_name == ROTOR_SPEEDS:
+            self.speeds = tuple(float(w) for w in sample.speeds)
+        elif topic_name == BATTERY:
+            self.first_battery = self.first_battery or sample
+            self.battery = sample
+        elif topic_name == TOUCHDOWN:
+            self.touchdown = sample
+        elif sample.fault and self.declared_at is None:
+            at = sample.detected_at if sample.detected_at is not None else sample.t
+            self.declared_at, self.declared = at, tuple(sample.failed_rotors)
+        return []
+
+    def _setpoint_at(self, t, pos_w):
+        sp = self.setpoint
+        if sp is None:
+            return list(pos_w)
+        return list(np.asarray(sp.pos_w) + np.asarray(sp.vel_w) * max(0.0, t - sp.t))
+
+    def _truth(self, s):
+        t = s.t
+        if self.t_first is None:
+            self.t_first = t
+        p = s.pos_w
+        if self.t_inj is None and self.failure_rotors and t >= self.failure_time - _EPS_T:
+            self.t_inj, self.z_inj = t, float(p[2])
+            self.cos_tilt_min = 1.0
+        qw, qx, qy, qz = (float(c) for c in s.quat_wxyz)
+        nx, ny, nz = self.n_bar
+        cos_tilt = 2.0 * (qx * qz - qw * qy) * nx + 2.0 * (qy * qz + qw * qx) * ny \
+            + (1.0 - 2.0 * (qx * qx + qy * qy)) * nz               # (R n_bar)_z
+        self.cos_tilt_min = min(self.cos_tilt_min, cos_tilt)
+        if self.z_inj is not None:
+            self.max_loss = max(self.max_loss, self.z_inj - float(p[2]))
+        row = [t] + [float(c) for c in p] + [float(c) for c in s.vel_w] + [qw, qx, qy, qz] \
+            + [float(c) for c in s.omega_b] + list(self.speeds)
+        tilt = math.degrees(math.acos(max(-1.0, min(1.0, cos_tilt))))
+        self._last = (row, self._setpoint_at(t, p), tilt)
+        if t >= self._next_log - _EPS_T:
+            self._next_log = t + self.log_period
+            self._log()
+            if self.map is not None:
+                hit = self.map.obstacle_at(p)
+                if hit is not None:
+                    self.collision = hit.name
+
+    def _log(self):
+        row, sp, tilt = self._last
+        self.rows.append(row)
+        self.setpoints.append(sp)
+        self.tilts.append(tilt)
+
+    def finish(self):
+        """Log the last state if it is not logged yet (call once at the end of the flight)."""
+        if self._last is not None and (not self.rows or self.rows[-1][0] != self._last[0][0]):
+            self._log()
+
+    @property
+    def peak_tilt(self):
+        """Return the largest tilt of n_bar from world z since the failure (or start) [deg]."""
+        return math.degrees(math.acos(max(-1.0, min(1.0, self.cos_tilt_min))))
+
+    def context(self, wall):
+        """Return the context dict of :func:`~quad_emergency.core.scenario.build_summary`."""
+        return dict(wall=wall, t_inj=self.t_inj, max_loss=self.max_loss,
+                    peak_tilt=self.peak_tilt, collision=self.collision,
+                    energy=self.energy_used)
