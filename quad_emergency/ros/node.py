@@ -1,0 +1,269 @@
+"""The generic ROS 2 node around one core component, and the ``main`` of every node module.
+
+A component (core.graph.Component protocol) names its contract topics and reacts to samples::
+
+    name, inputs, outputs, slow_inputs, period
+    start(t) / handle(topic, sample, t) / tick(t) -> [(topic, sample), ...]
+
+:class:`ComponentNode` subscribes each input with the contract QoS, converts each message
+(:func:`.convert.from_msg`), calls ``handle`` and publishes what it returns; ``t`` is always
+the node clock's now() [s] (simulated time with ``use_sim_time``). A bad message is logged
+(one line per topic per second), counted and dropped. Inputs in ``slow_inputs`` are handled
+on one worker thread, one at a time, the newest sample of a topic replacing an older one
+still waiting, so the executor keeps serving the fast inputs and the timers meanwhile.
+
+Executor: a SingleThreadedExecutor plus that one worker. Every fast callback (inputs, tick,
+diagnostics) runs on the executor thread, in order, so a component sees its fast inputs
+serialised as on the in-process bus. The MultiThreadedExecutor would instead run callbacks
+of a reentrant group concurrently (a component would need locks everywhere) and, with a
+mutually exclusive group, block fast inputs behind a slow one; it also costs more per
+callback in rclpy. Only the slow handler runs concurrently with the fast ones: it must treat
+state the fast handlers rebind as read-only snapshots.
+
+``/diagnostics`` (diagnostic_msgs/DiagnosticArray, 1 Hz of the node clock) reports per topic
+the messages received, published and rejected (with the last reason); level WARN after a
+rejection or a superseded slow sample since the previous report, ERROR after a failing
+handler.
+"""
+
+import threading
+import time
+import traceback
+
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+from ..core import signals
+from ..core.fileio import ConfigError
+from . import convert
+from .params import declare_checked, exit_on_config_error, reject_unknown_parameters
+from .qos import profile
+
+DIAGNOSTICS = '/diagnostics'
+DIAGNOSTICS_PERIOD = 1.0   # s, node clock
+LOG_THROTTLE = 1.0         # s of wall time between two log lines about the same topic
+#: Errors of a node's construction that are configuration errors (exit code 2).
+CONFIG_ERRORS = (ConfigError, ParameterException)
+
+
+class _Counters:
+    """Per-topic message counts and the latest problems, shared by the two threads."""
+
+    def __init__(self):
+        self.lock = threading.Lock()
+        self.received, self.published, self.rejected = {}, {}, {}
+        self.superseded, self.failed, self.last_reason = {}, {}, {}
+        self.warn = self.error = False
+
+    def add(self, table, topic, reason=None, warn=False, error=False):
+        with self.lock:
+            table[topic] = table.get(topic, 0) + 1
+            if reason is not None:
+                self.last_reason[topic] = reason
+            self.warn |= warn
+            self.error |= error
+
+    def report(self):
+        """Return (level, values) and reset the level for the next period."""
+        with self.lock:
+            level = signals.ERROR if self.error else signals.WARN if self.warn else signals.OK
+            self.warn = self.error = False
+            values = {}
+            for label, table in (('received', self.received), ('published', self.published),
+                                 ('rejected', self.rejected), ('superseded', self.superseded),
+                                 ('failed', self.failed)):
+                for topic, count in sorted(table.items()):
+                    values[f'{label} {topic}'] = str(count)
+            for topic, reason in sorted(self.last_reason.items()):
+                values[f'last problem {topic}'] = reason
+            return level, values
+
+
+class _SlowWorker(threading.Thread):
+    """Handle slow inputs one at a time; a newer sample of a topic replaces a waiting one."""
+
+    def __init__(self, node):
+        super().__init__(daemon=True, name=f'{node.get_name()}-slow')
+        self.node = node
+        self.pending = {}            # topic -> (sample, t); dicts keep arrival order
+        self.wake = threading.Condition()
+        self.stopping = False
+
+    def submit(self, topic, sample, t):
+        with self.wake:
+            if topic in self.pending:
+                self.node.counters.add(self.node.counters.superseded, topic, warn=True)
+            self.pending.pop(topic, None)
+            self.pending[topic] = (sample, t)
+            self.wake.notify()
+
+    def stop(self, timeout=1.0):
+        with self.wake:
+            self.stopping = True
+            self.wake.notify()
+        if self.is_alive():
+            self.join(timeout)
+
+    def run(self):
+        while True:
+            with self.wake:
+                while not self.pending and not self.stopping:
+                    self.wake.wait()
+                if self.stopping:
+                    return
+                topic = next(iter(self.pending))
+                sample, t = self.pending.pop(topic)
+            self.node.call(topic, self.node.component.handle, topic, sample, t)
+
+
+class ComponentNode(Node):
+    """A rclpy node that runs one core component (see the module docstring).
+
+    Parameters
+    ----------
+    component_factory : callable
+        ``component_factory(node)`` returns the component; it reads and declares its
+        parameters on ``node`` (see :mod:`.params`) and raises ConfigError on bad ones.
+    node_name : str
+        Default node name (``-r __node:=...`` renames it).
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (e.g. ``context``).
+
+    Parameters of the node itself: ``map_frame`` ('map') and ``base_frame`` ('base_link').
+    After the factory, an override naming an undeclared parameter is a ParameterError.
+    """
+
+    def __init__(self, component_factory, node_name, **kwargs):
+        super().__init__(node_name, **kwargs)
+        try:
+            self.frames = convert.Frames(
+                map=declare_checked(self, 'map_frame', 'map', description='world ENU frame'),
+                base=declare_checked(self, 'base_frame', 'base_link',
+                                     description='body FLU frame of the vehicle'))
+            self.component = component_factory(self)
+            reject_unknown_parameters(self)
+            self._check_component()
+        except BaseException:
+            self.destroy_node()
+            raise
+        self.counters = _Counters()
+        self._last_log = {}
+        self._outputs = {
+            name: self.create_publisher(convert.converter(name).msg_type, name, profile(name))
+            for name in self.component.outputs}
+        self._diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS,
+                                                  QoSProfile(depth=10))
+        self._worker = _SlowWorker(self)
+        if self.component.slow_inputs:
+            self._worker.start()
+        self.call('start', self.component.start, self.now())
+        for name in self.component.inputs:
+            self.create_subscription(convert.converter(name).msg_type, name,
+                                     lambda msg, name=name: self._receive(name, msg),
+                                     profile(name))
+        if self.component.period:
+            self.create_timer(float(self.component.period),
+                              lambda: self.call('tick', self.component.tick, self.now()))
+        self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics)
+
+    def _check_component(self):
+        c = self.component
+        for name in tuple(c.inputs) + tuple(c.outputs):
+            convert.converter(name)                          # KeyError naming an unknown one
+        stray = set(c.slow_inputs) - set(c.inputs)
+        if stray:
+            raise ConfigError(f'{c.name}: slow_inputs {sorted(stray)} are not inputs')
+        if c.period is not None and not float(c.period) > 0.0:
+            raise ConfigError(f'{c.name}: period must be > 0 s or None, got {c.period!r}')
+
+    def now(self):
+        """Return the node clock's time [s] (simulated time with use_sim_time)."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _receive(self, name, msg):
+        t = self.now()
+        try:
+            sample = convert.from_msg(name, msg, self.frames, t)
+        except convert.MessageError as exc:
+            self.counters.add(self.counters.rejected, name, reason=str(exc), warn=True)
+            self._log_throttled(name, f'rejected a message: {exc}')
+            return
+        self.counters.add(self.counters.received, name)
+        if name in self.component.slow_inputs:
+            self._worker.submit(name, sample, t)
+        else:
+            self.call(name, self.component.handle, name, sample, t)
+
+    def call(self, what, method, *args):
+        """Call a component method and publish its outputs; log and count an exception."""
+        try:
+            outputs = method(*args)
+            for name, sample in outputs or ():
+                self.publish(name, sample)
+        except Exception as exc:   # a component bug must not take the node down; it is reported
+            self.counters.add(self.counters.failed, what, reason=f'{type(exc).__name__}: {exc}',
+                              error=True)
+            self._log_throttled(what, f'{what} failed:\n{traceback.format_exc()}', error=True)
+
+    def publish(self, name, sample):
+        """Convert ``sample`` and publish it on output topic ``name``."""
+        publisher = self._outputs.get(name)
+        if publisher is None:
+            raise KeyError(f'{self.component.name} published on {name}, which is not one of '
+                           f'its outputs {tuple(self.component.outputs)}')
+        publisher.publish(convert.to_msg(name, sample, self.frames, self.now()))
+        self.counters.add(self.counters.published, name)
+
+    def _log_throttled(self, key, text, error=False):
+        now = time.monotonic()           # logging only: wall time, not the control clock
+        if now - self._last_log.get(key, -float('inf')) < LOG_THROTTLE:
+            return
+        self._last_log[key] = now
+        (self.get_logger().error if error else self.get_logger().warning)(f'{key}: {text}')
+
+    def _publish_diagnostics(self):
+        level, values = self.counters.report()
+        status = DiagnosticStatus(level=bytes([level]), name=self.get_name(),
+                                  message=('ok', 'rejected or superseded input',
+                                           'a handler failed')[level],
+                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics.publish(msg)
+
+    def destroy_node(self):
+        """Stop the slow worker, then destroy the node."""
+        worker = getattr(self, '_worker', None)
+        if worker is not None:
+            worker.stop()
+        return super().destroy_node()
+
+
+def run_component_node(component_factory, node_name, args=None):
+    """Run a :class:`ComponentNode` until shutdown: the ``main(args=None)`` of a node module.
+
+    ``rclpy.init(args)`` -> construct -> spin a SingleThreadedExecutor; Ctrl-C or an external
+    shutdown ends it quietly; the node is destroyed and rclpy shut down in any case. A
+    configuration error during construction prints one line and exits with code 2.
+    """
+    rclpy.init(args=args)
+    node = None
+    try:
+        try:
+            node = ComponentNode(component_factory, node_name)
+        except CONFIG_ERRORS as exc:
+            exit_on_config_error(node_name, exc)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()

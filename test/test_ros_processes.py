@@ -1,0 +1,121 @@
+"""ProcessGroup, the domain lock and python_node_argv (quad_emergency.ros), real children."""
+
+import io
+import signal
+import sys
+import threading
+import time
+
+import pytest
+
+from quad_emergency.ros import domain
+from quad_emergency.ros.processes import SIGINT_EXIT_CODES, ProcessGroup, python_node_argv
+
+PY = sys.executable
+IGNORE_SIGINT = ('import signal, sys, time\n'
+                 'signal.signal(signal.SIGINT, signal.SIG_IGN)\n'
+                 'print("ignoring", flush=True)\n'
+                 'while True: time.sleep(1)\n')
+IGNORE_ALL = IGNORE_SIGINT.replace('signal.signal(signal.SIGINT, signal.SIG_IGN)',
+                                   'signal.signal(signal.SIGINT, signal.SIG_IGN); '
+                                   'signal.signal(signal.SIGTERM, signal.SIG_IGN)')
+# a child whose own child (same process group, ignoring SIGINT) would outlive it
+GRANDPARENT = ('import subprocess, sys\n'
+               'p = subprocess.Popen([sys.executable, "-c", "import signal, time; '
+               'signal.signal(signal.SIGINT, signal.SIG_IGN); time.sleep(60)"])\n'
+               'print("grandchild", p.pid, flush=True)\n'
+               'p.wait()\n')
+
+
+def gone(pid, timeout=2.0):
+    """Return True once ``pid`` is dead (a zombie awaiting its reaper counts as dead)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            with open(f'/proc/{pid}/stat') as stat:
+                if stat.read().rsplit(')', 1)[1].split()[0] == 'Z':
+                    return True
+        except FileNotFoundError:
+            return True
+        if time.monotonic() > deadline:
+            return False
+        threading.Event().wait(0.01)   # re-check the condition; a killed process dies fast
+
+
+def test_output_is_prefixed_and_env_is_set():
+    out = io.StringIO()
+    with ProcessGroup(domain_id=42, output=out) as group:
+        group.start('talker', [PY, '-c', 'import os, sys; print("hi"); '
+                               'print(os.environ["ROS_DOMAIN_ID"], '
+                               'os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"], file=sys.stderr)'])
+        assert group.wait('talker') == 0
+    assert out.getvalue().splitlines() == ['[talker] hi', '[talker] 42 LOCALHOST']
+
+
+def test_poll_reports_a_dead_child_with_its_exit_code():
+    with ProcessGroup(output=io.StringIO()) as group:
+        group.start('crasher', [PY, '-c', 'import sys; sys.exit(3)'])
+        group.start('sleeper', [PY, '-c', 'import time; print("up", flush=True); time.sleep(60)'])
+        group.wait_for_line('sleeper', 'up')
+        group.wait('crasher')
+        assert group.poll() == [('crasher', 3)]
+        codes = group.stop(timeout=5.0)
+    assert codes['sleeper'] in SIGINT_EXIT_CODES and codes['crasher'] == 3
+
+
+def test_stop_escalates_from_sigint_to_sigterm_and_sigkill():
+    with ProcessGroup(output=io.StringIO()) as group:
+        group.start('stubborn', [PY, '-c', IGNORE_SIGINT])
+        group.start('deaf', [PY, '-c', IGNORE_ALL])
+        group.wait_for_line('stubborn', 'ignoring')
+        group.wait_for_line('deaf', 'ignoring')
+        pids = [group.pid(n) for n in group.names]
+        codes = group.stop(timeout=0.5)
+    assert codes == {'stubborn': -signal.SIGTERM, 'deaf': -signal.SIGKILL}
+    assert all(gone(pid) for pid in pids)
+
+
+def test_no_orphans_when_the_leader_exits_on_sigint():
+    with ProcessGroup(output=io.StringIO()) as group:
+        group.start('parent', [PY, '-c', GRANDPARENT])
+        line = group.wait_for_line('parent', 'grandchild')
+        grandchild = int(line.split()[1])
+        group.stop(timeout=2.0)
+    assert gone(grandchild), f'grandchild {grandchild} outlived the group'
+
+
+def test_context_manager_stops_children_on_an_exception():
+    with pytest.raises(RuntimeError, match='boom'):
+        with ProcessGroup(output=io.StringIO()) as group:
+            group.start('sleeper', [PY, '-c', 'import time; print("up", flush=True); '
+                                    'time.sleep(60)'])
+            group.wait_for_line('sleeper', 'up')
+            pid = group.pid('sleeper')
+            raise RuntimeError('boom')
+    assert gone(pid) and group.poll()[0][1] in SIGINT_EXIT_CODES
+
+
+def test_wait_for_line_names_the_child_on_timeout():
+    with ProcessGroup(output=io.StringIO()) as group:
+        group.start('quiet', [PY, '-c', 'print("nothing useful")'])
+        with pytest.raises(TimeoutError, match=r'^quiet: no matching output.*nothing useful'):
+            group.wait_for_line('quiet', 'ready', timeout=5.0)
+
+
+def test_python_node_argv():
+    argv = python_node_argv('pkg.mod', 'n1', {'gain': 2.0, 'on': True, 'v': [1, 2]}, 'p.yaml')
+    assert argv == [PY, '-m', 'pkg.mod', '--ros-args', '-r', '__node:=n1', '--params-file',
+                    'p.yaml', '-p', 'gain:=2.0', '-p', 'on:=true', '-p', 'v:=[1,2]']
+
+
+def test_reserved_domains_are_distinct_and_freed_on_release():
+    first, lock1 = domain.reserve_domain_id()
+    second, lock2 = domain.reserve_domain_id()
+    assert first != second and {first, second} <= set(domain.DOMAIN_IDS)
+    with pytest.raises(RuntimeError, match='no free ROS domain id'):
+        domain.reserve_domain_id(candidates=[first])
+    lock1.release()
+    again, lock3 = domain.reserve_domain_id(candidates=[first])
+    assert again == first
+    lock2.release()
+    lock3.release()
