@@ -6,6 +6,7 @@ a subclass of :class:`ConfigError` (a ``ValueError``) whose message names what i
 
 import math
 import os
+import re
 
 import numpy as np
 import yaml
@@ -15,22 +16,96 @@ class ConfigError(ValueError):
     """A parameter file or mapping is malformed; the message names the key and the value."""
 
 
+#: YAML 1.2 core-schema numbers: ``1e12`` and ``1.0e12`` are floats, ``012`` is twelve.
+_YAML12_INT = re.compile(r'^[-+]?(?:[0-9]+|0o[0-7]+|0x[0-9a-fA-F]+)$')
+_YAML12_FLOAT = re.compile(r'^(?:[-+]?(?:\.[0-9]+|[0-9]+(?:\.[0-9]*)?)(?:[eE][-+]?[0-9]+)?'
+                           r'|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$')
+
+
+class StrictLoader(yaml.SafeLoader):
+    """PyYAML's safe loader with YAML 1.2 numbers and an error on a duplicate mapping key.
+
+    YAML 1.1 (PyYAML's default) reads ``1e12`` as a string and ``012`` as octal ten, and a
+    repeated key silently keeps the last value; here ``1e12`` is a float, ``012`` is twelve
+    and a repeated key is a :class:`yaml.constructor.ConstructorError` at its line.
+    """
+
+    yaml_implicit_resolvers = {
+        first: [(tag, regexp) for tag, regexp in resolvers
+                if tag not in ('tag:yaml.org,2002:int', 'tag:yaml.org,2002:float')]
+        for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()}
+
+    def construct_yaml_int(self, node):
+        """Return a YAML 1.2 integer (decimal, ``0o`` octal or ``0x`` hexadecimal)."""
+        text = self.construct_scalar(node)
+        sign, digits = (-1, text[1:]) if text[0] == '-' else (1, text.lstrip('+'))
+        base = {'0o': 8, '0x': 16}.get(digits[:2], 10)
+        return sign * int(digits[2:] if base != 10 else digits, base)
+
+    def construct_mapping(self, node, deep=False):
+        """Return the mapping of ``node``; raise ConstructorError on a repeated key."""
+        seen = {}
+        for key_node, _ in node.value:
+            if key_node.tag == 'tag:yaml.org,2002:merge':
+                continue        # '<<' merges; its keys may be overridden
+            key = self.construct_object(key_node, deep=True)
+            try:
+                first = seen.setdefault(key, key_node.start_mark)
+            except TypeError:
+                continue        # an unhashable key: the base class reports it
+            if first is not key_node.start_mark:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f'duplicate key {key!r} (first on line {first.line + 1})',
+                    key_node.start_mark)
+        return super().construct_mapping(node, deep=deep)
+
+
+StrictLoader.add_implicit_resolver('tag:yaml.org,2002:int', _YAML12_INT, list('-+0123456789'))
+StrictLoader.add_implicit_resolver('tag:yaml.org,2002:float', _YAML12_FLOAT,
+                                   list('-+.0123456789'))
+StrictLoader.add_constructor('tag:yaml.org,2002:int', StrictLoader.construct_yaml_int)
+
+
+def parse_yaml(stream):
+    """Return the document of ``stream`` (str or file) read with :class:`StrictLoader`.
+
+    Raises
+    ------
+    yaml.YAMLError
+        On invalid YAML or a duplicate key; ``problem_mark`` holds the line.
+    """
+    return yaml.load(stream, Loader=StrictLoader)   # noqa: S506 - a SafeLoader subclass
+
+
+def _yaml_error_text(exc):
+    """Return a one-line description of a YAML error with its line and column."""
+    mark = getattr(exc, 'problem_mark', None)
+    problem = getattr(exc, 'problem', None) or str(exc)
+    where = f'line {mark.line + 1}, column {mark.column + 1}: ' if mark is not None else ''
+    return f'{where}{" ".join(problem.split())}'
+
+
 def load_yaml_mapping(path, error=ConfigError):
-    """Load ``path`` as a YAML mapping.
+    """Load ``path`` as a YAML mapping (YAML 1.2 numbers, no duplicate keys).
 
     Raises
     ------
     error
-        If the file is missing, is not valid YAML, or its top level is not a mapping.
+        If the file is missing or a directory, is not valid YAML (the message gives the line),
+        repeats a key, or its top level is not a mapping.
     """
     path = os.fspath(path)
     try:
         with open(path, 'r', encoding='utf-8') as stream:
-            data = yaml.safe_load(stream)
+            data = parse_yaml(stream)
     except FileNotFoundError:
         raise error(f'{path}: no such file') from None
+    except IsADirectoryError:
+        raise error(f'{path}: is a directory, expected a YAML file') from None
+    except PermissionError:
+        raise error(f'{path}: permission denied') from None
     except yaml.YAMLError as exc:
-        raise error(f'{path}: not valid YAML: {exc}') from None
+        raise error(f'{path}: not valid YAML: {_yaml_error_text(exc)}') from None
     except UnicodeDecodeError as exc:
         raise error(f'{path}: not a text file: {exc}') from None
     if not isinstance(data, dict):
