@@ -23,6 +23,31 @@ class MapFileError(ConfigError):
     """A map file is invalid; the message names the obstacle and the field."""
 
 
+class PositionNotFree(ValueError):
+    """A position lies inside an obstacle, below the ground or outside the map bounds.
+
+    Attributes
+    ----------
+    point_w : tuple
+        The position [m; world ENU].
+    nearest_free_w : tuple or None
+        The nearest free point found [m; world ENU], None if none was found cheaply.
+    """
+
+    def __init__(self, message, point_w, nearest_free_w=None):
+        super().__init__(message)
+        self.point_w = point_w
+        self.nearest_free_w = nearest_free_w
+
+
+#: [m] how far beyond an obstacle face the suggested free point lies.
+FREE_POINT_OFFSET = 0.5
+
+
+def _fmt(point_w):
+    return '(' + ', '.join(f'{c:g}' for c in point_w) + ')'
+
+
 @dataclass(frozen=True)
 class Box:
     """An axis-aligned cuboid ``[min, max]`` [m; world ENU]."""
@@ -93,6 +118,72 @@ class ObstacleMap:
         inside = np.all((p >= self.box_min - margin) & (p <= self.box_max + margin), axis=1)
         hits = np.flatnonzero(inside)
         return self.obstacles[hits[0]] if hits.size else None
+
+    def check_position(self, point_w, what='position'):
+        """Return ``point_w`` as a float array if it is free; raise otherwise.
+
+        A point is free when it lies inside the closed map bounds (the ground is the lower
+        bound ``bounds.min[2]``) and in no obstacle (closed boxes).
+
+        Parameters
+        ----------
+        point_w : array_like (3,)
+            The position [m; world ENU].
+        what : str
+            What the point is (``'start'``, ``'--position'``), used in the message.
+
+        Returns
+        -------
+        numpy.ndarray (3,)
+            The point [m; world ENU].
+
+        Raises
+        ------
+        PositionNotFree
+            If the point is not 3 finite numbers, lies below the ground, outside the bounds or
+            inside an obstacle; the message names the bound or obstacle and, where one is
+            found among the box faces, the nearest free point (``nearest_free_w``).
+        """
+        p = np.asarray(point_w, dtype=float).reshape(-1)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise PositionNotFree(f'{what} must be 3 finite numbers [m], got '
+                                  f'{np.asarray(point_w).tolist()!r}', tuple(p.tolist()))
+        lo, hi = self.bounds.min_w, self.bounds.max_w
+        if not self.in_bounds(p):
+            free = self._nearest_free(np.clip(p, lo, hi), [])
+            axis = int(np.argmax(np.maximum(lo - p, p - hi)))
+            place = (f'below the ground of map {self.name!r} (z = {lo[2]:g} m)'
+                     if p[2] < lo[2] else
+                     f'outside the bounds of map {self.name!r} on axis {"xyz"[axis]}: '
+                     f'{p[axis]:g} not in [{lo[axis]:g}, {hi[axis]:g}] m')
+            raise PositionNotFree(self._not_free(what, p, place, free), tuple(p), free)
+        box = self.obstacle_at(p)
+        if box is not None:
+            candidates = []
+            for axis in range(3):
+                for face, sign in ((box.min[axis], -1.0), (box.max[axis], 1.0)):
+                    q = p.copy()
+                    q[axis] = face + sign * FREE_POINT_OFFSET
+                    candidates.append(q)
+            free = self._nearest_free(p, candidates)
+            place = (f'inside obstacle {box.name!r} of map {self.name!r} '
+                     f'(min {_fmt(box.min)}, max {_fmt(box.max)} m)')
+            raise PositionNotFree(self._not_free(what, p, place, free), tuple(p), free)
+        return p
+
+    def _nearest_free(self, point_w, candidates):
+        """Return the free point of ``[point_w] + candidates`` nearest to ``point_w``, or None."""
+        free = [q for q in [point_w] + list(candidates)
+                if self.in_bounds(q) and self.obstacle_at(q) is None]
+        if not free:
+            return None
+        best = min(free, key=lambda q: float(np.linalg.norm(q - point_w)))
+        return tuple(float(c) for c in best)
+
+    @staticmethod
+    def _not_free(what, point_w, place, free):
+        text = f'{what} {_fmt(point_w)} m lies {place}'
+        return text + (f'; nearest free point {_fmt(free)} m' if free is not None else '')
 
 
 def _box(data, where, named):
