@@ -26,6 +26,12 @@ REQUIRED_KEYS = (
 )
 OPTIONAL_KEYS = ('max_rotor_acceleration',)
 
+#: Largest static thrust-to-weight ratio of the four rotors at max_rotor_speed [-]. Racing
+#: quadrotors reach about 10-20; beyond this the mass or the rotor is not physical (a 1e-9 kg
+#: vehicle made the simulation diverge). Below 1 the vehicle is valid but cannot hover: the
+#: trims say so.
+MAX_THRUST_TO_WEIGHT = 50.0
+
 
 class VehicleFileError(ConfigError):
     """A vehicle file or parameter set is invalid; the message names the key and value."""
@@ -135,10 +141,38 @@ def _validate(v):
     if v.blade_radius >= v.arm_length * math.sqrt(2.0):
         f.fail('blade_radius', f'{v.blade_radius} m: adjacent propellers would overlap '
                                f'(arm_length {v.arm_length} m)')
+    _check_scales(v, f)
     if not math.isclose(v.rotational_drag[2], v.yaw_drag, rel_tol=1e-9, abs_tol=1e-15):
         f.fail('rotational_drag', f'rotational_drag[2] (K_d,z = {v.rotational_drag[2]!r}) '
                                   f'must equal yaw_drag (beta = {v.yaw_drag!r}): they are '
                                   f'the same coefficient')
+
+
+def static_thrust_to_weight(v):
+    """Return the four rotors' vertical thrust at ``max_rotor_speed`` over the weight [-].
+
+    Eq. (prop_f) at rest, ``f = rho_a c C_L R^3 omega_max^2 / 3`` per rotor, times the cosine
+    of each rotor's tilt, summed and divided by ``m g``.
+    """
+    f_max = v.air_density * v.blade_chord * v.lift_coefficient * v.blade_radius ** 3 \
+        * v.max_rotor_speed ** 2 / 3.0
+    return sum(f_max * math.cos(a) for a in v.rotor_tilt) / (v.mass * v.gravity)
+
+
+def _check_scales(v, f):
+    """Fail on a thrust-to-weight ratio or moments of inertia no rigid quadrotor has."""
+    ratio = static_thrust_to_weight(v)
+    if ratio > MAX_THRUST_TO_WEIGHT:
+        f.fail('mass', f'{v.mass!r} kg gives a static thrust-to-weight ratio of {ratio:.3g} at '
+                       f'max_rotor_speed {v.max_rotor_speed!r} rad/s, more than '
+                       f'{MAX_THRUST_TO_WEIGHT:g}')
+    # No mass lies farther from the centre of mass than a blade tip, l + R_b, so no moment of
+    # inertia exceeds m (l + R_b)^2.
+    reach = v.arm_length + v.blade_radius
+    limit = v.mass * reach * reach
+    if max(v.inertia) > limit:
+        f.fail('inertia', f'{list(v.inertia)!r} kg m^2 exceeds m (l + R_b)^2 = {limit:.3g} kg m^2 '
+                          f'(mass {v.mass!r} kg, arm_length + blade_radius {reach:g} m)')
 
 
 def vehicle_from_mapping(data, where='vehicle'):
