@@ -71,6 +71,10 @@ class TrimInputError(ValueError):
     """The trim was asked something malformed (rotor number, rho, tilt)."""
 
 
+class InfeasibleVehicle(ValueError):
+    """The vehicle cannot hover on four rotors, or has no relaxed hover it must be ready for."""
+
+
 @dataclass(frozen=True)
 class HoverSolution:
     """Result of a relaxed-hover solve; ``feasible`` is False with a ``reason`` otherwise.
@@ -558,7 +562,7 @@ def nominal_hover_speeds(vehicle):
 
     Raises
     ------
-    ValueError
+    InfeasibleVehicle
         If no hover is found or the horizontal force does not vanish (asymmetric tilts).
     """
     rotors = QuadrotorModel(vehicle).rotors
@@ -576,6 +580,40 @@ def nominal_hover_speeds(vehicle):
     force, torque, _ = rotors.wrench(speeds, (0.0, 0.0, 0.0))
     res = max(abs(force[0]), abs(force[1]), abs(force[2] - vehicle.weight), *map(abs, torque))
     if not sol.success or res > 1e-8 * vehicle.weight:
-        raise ValueError(f'no level 4-rotor hover for this vehicle (residual {res:.2e} N or '
-                         f'N m; asymmetric rotor tilts leave a horizontal force)')
+        raise InfeasibleVehicle(f'no level 4-rotor hover for this vehicle (residual {res:.2e} N '
+                                f'or N m; asymmetric rotor tilts leave a horizontal force)')
     return speeds
+
+
+def check_hover_capability(vehicle, failures=(), rho=0.0):
+    """Check that ``vehicle`` hovers on four rotors and after each failure in ``failures``.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    failures : iterable of sequences of int
+        1-based failed rotor sets (e.g. ``[(1,), (2,), (3,), (4,)]``, what a controller builds
+        gain schedules for) whose relaxed hover must be feasible.
+    rho : float
+        eq. (add_constraints) of those relaxed hovers (the controller's trim).
+
+    Raises
+    ------
+    InfeasibleVehicle
+        Naming the first failure without a feasible relaxed hover and why (speed limit,
+        advance ratio of the tilted rotors, no convergence), or the four-rotor hover's speed.
+    TrimInputError
+        For a malformed rotor set or rho.
+    """
+    speeds = nominal_hover_speeds(vehicle)
+    needed = max(abs(w) for w in speeds)
+    if needed > vehicle.max_rotor_speed:
+        raise InfeasibleVehicle(
+            f'vehicle: no hover even on four rotors: mass {vehicle.mass:g} kg needs '
+            f'{needed:.1f} rad/s > max_rotor_speed {vehicle.max_rotor_speed:g} rad/s')
+    for failed in failures:
+        sol = solve_relaxed_hover(vehicle, failed, rho)
+        if not sol.feasible:
+            raise InfeasibleVehicle(
+                f'vehicle: no relaxed hover with rotor(s) {list(failed)} failed (mass '
+                f'{vehicle.mass:g} kg, tilt {list(sol.tilt)} rad, rho = {rho:g}): {sol.reason}')
