@@ -21,10 +21,11 @@ Summary (:data:`SUMMARY_FIELDS`, written to ``summary.json``; ``None`` where not
 
 outcome
     ``collision`` (the centre of mass entered an obstacle of the scenario's map),
-    ``landed`` / ``crashed`` (ground contact with ``touchdown_speed`` at most / above
-    ``landing_speed_limit``; a diverged simulation or controller is ``crashed`` too),
-    ``completed`` (airborne at the end, within ``settle_radius`` of the setpoint) or
-    ``timeout`` (airborne at the end, farther away).
+    ``diverged`` (the simulation or the controller produced non-finite numbers; ``error``
+    of the result says where), ``landed`` / ``crashed`` (ground contact with
+    ``touchdown_speed`` at most / above ``landing_speed_limit``), ``completed`` (airborne at
+    the end, within ``settle_radius`` of the setpoint) or ``timeout`` (airborne at the end,
+    farther away). Every number of the summary is finite or None.
 failed_rotor
     The failed rotor (1-based int), a list for two rotors, None without a failure.
 fault_injected_at
@@ -71,7 +72,7 @@ from .trim import nominal_hover_speeds, solve_relaxed_hover
 
 TRAJECTORY_COLUMNS = ('t', 'x', 'y', 'z', 'vx', 'vy', 'vz', 'qw', 'qx', 'qy', 'qz',
                       'p', 'q', 'r', 'w1', 'w2', 'w3', 'w4')
-OUTCOMES = ('landed', 'crashed', 'collision', 'timeout', 'completed')
+OUTCOMES = ('landed', 'crashed', 'collision', 'diverged', 'timeout', 'completed')
 DETECTION_MODES = ('oracle', 'detector', 'none')
 INITIAL_TRIMS = ('hover', 'relaxed_hover')
 CONTROLLERS = ('flight', 'open_loop')
@@ -159,6 +160,8 @@ def _validate_scenario(s):
     for key in _SCENARIO_VECTORS:
         if getattr(s, key) is not None:
             f.vector(key, 3)
+    if s.failed_rotor:
+        check_failure_time(s.failure_time, s.duration, s.name or 'scenario')
     eff = f.real('failure_efficiency', nonnegative=True)
     if eff >= 1.0:
         f.fail('failure_efficiency', f'must be < 1 (1 is a healthy rotor), got {eff!r}')
@@ -194,6 +197,47 @@ def _validate_scenario(s):
         sim_config_from_mapping(s.sim, where=f'{s.name}: sim')  # unknown keys, bad values
     except ConfigError as exc:
         raise ScenarioError(str(exc)) from None
+
+
+def check_failure_time(failure_time, duration, where='scenario'):
+    """Check that a scheduled failure happens before the end of the run.
+
+    Parameters
+    ----------
+    failure_time, duration : float
+        When the rotor fails and how long the run lasts [s].
+    where : str
+        Prefix of the message (scenario name, file or command).
+
+    Raises
+    ------
+    ScenarioError
+        If ``failure_time >= duration`` (the run would report no failure at all).
+    """
+    if failure_time >= duration:
+        raise ScenarioError(f'{where}: failure_time: {failure_time!r} s is not before the end '
+                            f'of the run (duration {duration!r} s): the failure would never '
+                            f'happen')
+
+
+def check_start_above_ground(scenario, sim_config):
+    """Check that the scenario starts at or above the simulator's ground plane.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    sim_config : SimConfig
+        The simulator settings the run uses (after the scenario's overrides).
+
+    Raises
+    ------
+    ScenarioError
+        If ``start[2]`` lies below ``ground_height`` (the run would end at t = 0).
+    """
+    z, ground = float(scenario.start[2]), float(sim_config.ground_height)
+    if z < ground:
+        raise ScenarioError(f'{scenario.name}: start: z = {z:g} m lies below the ground '
+                            f'(ground_height {ground:g} m of the simulator config)')
 
 
 def scenario_from_mapping(data, where='scenario', name=None):
@@ -487,7 +531,7 @@ def _outcome(res, ctx):
     if ctx['collision'] is not None:
         return 'collision'
     if res.error is not None:
-        return 'crashed'
+        return 'diverged'
     if res.touchdown is not None:
         return 'landed' if res.touchdown.speed <= res.scenario.landing_speed_limit \
             else 'crashed'
@@ -543,12 +587,20 @@ SUMMARY_KEYS = tuple(k for k, _ in SUMMARY_FIELDS)
 
 
 def build_summary(result, context):
-    """Return the summary dict (keys :data:`SUMMARY_KEYS`, in order) of a finished run."""
-    out = {}
-    for key, fn in SUMMARY_FIELDS:
-        value = fn(result, context)
-        out[key] = float(value) if isinstance(value, (float, np.floating)) else value
-    return out
+    """Return the summary dict (keys :data:`SUMMARY_KEYS`, in order) of a finished run.
+
+    Non-finite numbers (a diverged run's energy or position) become None.
+    """
+    return {key: _finite_or_none(fn(result, context)) for key, fn in SUMMARY_FIELDS}
+
+
+def _finite_or_none(value):
+    """Return ``value`` with floats as Python floats and NaN/inf replaced by None."""
+    if isinstance(value, (list, tuple)):
+        return [_finite_or_none(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value
 
 
 # -- output files ---------------------------------------------------------------------------------
@@ -576,7 +628,9 @@ def default_scenario():
 __all__ = [
     'CONTROLLERS', 'DETECTION_MODES', 'INITIAL_TRIMS', 'OUTCOMES', 'OpenLoopController',
     'SUMMARY_FIELDS', 'SUMMARY_KEYS', 'Scenario', 'ScenarioError', 'ScenarioResult',
-    'SimConfig', 'TRAJECTORY_COLUMNS', 'build_summary', 'default_scenario', 'initial_state',
+    'SimConfig', 'TRAJECTORY_COLUMNS', 'build_summary', 'check_failure_time',
+    'check_start_above_ground',
+    'default_scenario', 'initial_state',
     'load_scenario', 'make_controller', 'make_sim_config', 'run_scenario',
     'scenario_from_mapping', 'write_outputs',
 ]
