@@ -17,8 +17,9 @@ def plot_power_sweep(path, tilts, rhos, power, raw, best):
         sol = best[i]
         if sol.feasible:
             ax.plot([sol.rho], [sol.power], '*', ms=11, color=line.get_color())
-    lo, hi = np.nanmin(raw), np.nanmin(power)
-    ax.set_ylim(0.9 * lo, 1.5 * hi)
+    raw_ok, power_ok = raw[np.isfinite(raw)], power[np.isfinite(power)]
+    if raw_ok.size and power_ok.size:       # else matplotlib's own limits (nothing feasible)
+        ax.set_ylim(0.9 * raw_ok.min(), 1.5 * power_ok.min())
     ax.set_xlabel('rho = (omega_opposite / omega_adjacent)^2')
     ax.set_ylabel('total motor power [W]')
     ax.set_title('Relaxed-hover power, rotor 4 failed (dotted: outside the rotor model; '

@@ -8,7 +8,8 @@ from . import save
 
 def plot_run(result, path):
     """Plot a :class:`~quad_emergency.core.scenario.ScenarioResult` to ``path`` (PNG)."""
-    log, sp = result.log, result.setpoints
+    # A diverged run may end in inf, which matplotlib cannot scale an axis to; NaN is skipped.
+    log, sp = (np.where(np.isfinite(a), a, np.nan) for a in (result.log, result.setpoints))
     t = log[:, 0]
     s = result.summary
     fig, axes = plt.subplots(5, 1, figsize=(8.0, 11.0), sharex=True,
@@ -24,7 +25,7 @@ def plot_run(result, path):
     axes[1].semilogy(t, np.maximum(err, 1e-4), color='k', lw=1.0)
     axes[1].axhline(result.scenario.settle_radius, color='tab:gray', ls='--', lw=0.8)
     axes[1].set_ylabel('|d - d_sp| [m]')
-    axes[2].plot(t, result.tilt, color='tab:red')
+    axes[2].plot(t, np.where(np.isfinite(result.tilt), result.tilt, np.nan), color='tab:red')
     axes[2].set_ylabel('tilt of n [deg]')
     axes[3].plot(t, log[:, 13], color='tab:purple')
     axes[3].set_ylabel('yaw rate r [rad/s]')
@@ -40,9 +41,11 @@ def plot_run(result, path):
             ax.axvline(t_inj, color='k', lw=0.8, ls=':')
     rotor = s.get('failed_rotor')
     title = f'{result.scenario.name}: outcome {s.get("outcome")}'
-    if rotor is not None:
+    if rotor is not None and t_inj is not None:
         title += f', rotor {rotor} failed at {t_inj:.2f} s (dotted)'
-    if s.get('max_altitude_loss') is not None:
+    elif rotor is not None:
+        title += f', rotor {rotor} scheduled but not failed (the run ended before)'
+    if s.get('max_altitude_loss') is not None and s.get('peak_tilt') is not None:
         title += f'\naltitude loss {s["max_altitude_loss"]:.2f} m, peak tilt ' \
                  f'{s["peak_tilt"]:.1f} deg'
     final = np.linalg.norm(log[-1, 1:4] - sp[-1])
