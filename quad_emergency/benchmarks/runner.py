@@ -14,30 +14,54 @@ noisy: compare ratios measured within one run, not absolute times across runs.
 """
 
 
-def run_suites(names, out_path, quick=False):
-    """Run the named suites, save their sections and rebuild ``out_path``; return the text."""
+def run_suites(names, out_path, quick=False, section_dir=None):
+    """Run the named suites and write ``out_path``; return the text.
+
+    Parameters
+    ----------
+    names : sequence of str
+        Suites to run (keys of ``SUITES``).
+    out_path : str
+        Markdown file to write.
+    quick : bool
+        Fewer repetitions.
+    section_dir : str, optional
+        Folder of the per-suite sections (docs/bench/): each suite run saves its section there
+        and ``out_path`` is rebuilt from all saved sections. None: nothing but ``out_path`` is
+        written, and it holds the suites of this run only.
+
+    Raises
+    ------
+    ValueError
+        For an unknown suite name.
+    """
     unknown = [n for n in names if n not in SUITES]
     if unknown:
         raise ValueError(f'unknown benchmark suite(s) {unknown}; known: {list(SUITES)}')
-    section_dir = os.path.join(os.path.dirname(os.path.abspath(out_path)), 'bench')
-    os.makedirs(section_dir, exist_ok=True)
+    sections = {}
     for name in names:
         module = importlib.import_module(f'{__package__}.{name}')
         print(f'[bench] {name}: {module.TITLE} ...', flush=True)
         body = module.run(quick=quick)
-        text = (f'## {module.TITLE}\n\nSuite `{name}`, run {stamp()}'
-                f'{" (quick)" if quick else ""} on {machine_description()}.\n\n{body}\n')
-        with open(os.path.join(section_dir, f'{name}.md'), 'w', encoding='utf-8') as f:
-            f.write(text)
-        print(text, flush=True)
+        sections[name] = (f'## {module.TITLE}\n\nSuite `{name}`, run {stamp()}'
+                          f'{" (quick)" if quick else ""} on {machine_description()}.\n\n'
+                          f'{body}\n')
+        print(sections[name], flush=True)
     parts = [HEADER]
-    for name in SUITES:
-        path = os.path.join(section_dir, f'{name}.md')
-        if os.path.exists(path):
-            with open(path, encoding='utf-8') as f:
-                parts.append(f.read())
-        else:
-            parts.append(f'## Suite `{name}`\n\nNot run yet.\n')
+    if section_dir is None:
+        parts += [sections[name] for name in SUITES if name in sections]
+    else:
+        os.makedirs(section_dir, exist_ok=True)
+        for name, text in sections.items():
+            with open(os.path.join(section_dir, f'{name}.md'), 'w', encoding='utf-8') as f:
+                f.write(text)
+        for name in SUITES:
+            path = os.path.join(section_dir, f'{name}.md')
+            if os.path.exists(path):
+                with open(path, encoding='utf-8') as f:
+                    parts.append(f.read())
+            else:
+                parts.append(f'## Suite `{name}`\n\nNot run yet.\n')
     text = '\n'.join(parts)
     with open(out_path, 'w', encoding='utf-8') as f:
         f.write(text)

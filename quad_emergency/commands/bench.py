@@ -1,19 +1,51 @@
 """``quad-emergency bench``: run the benchmarks and write docs/benchmarks.md."""
 
+import os
+
 from ..benchmarks import SUITES
+from .common import UsageError, output_file
+
+
+def source_checkout_docs():
+    """Return the checkout's docs/benchmarks.md if this package runs from a source checkout.
+
+    A source checkout has ``setup.py`` and ``docs/benchmarks.md`` next to the package folder
+    (an installed package has neither); returns None otherwise.
+    """
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    docs = os.path.join(root, 'docs', 'benchmarks.md')
+    if os.path.isfile(os.path.join(root, 'setup.py')) and os.path.isfile(docs):
+        return docs
+    return None
 
 
 def register(subparsers):
     """Add the ``bench`` subcommand."""
-    p = subparsers.add_parser('bench', help='run benchmarks, write docs/benchmarks.md')
+    p = subparsers.add_parser(
+        'bench', help='run benchmarks, write docs/benchmarks.md',
+        description='Run the benchmark suites and write a Markdown report. From a source '
+                    'checkout the default is its docs/benchmarks.md (sections in docs/bench/); '
+                    'otherwise give --out (only that file is written).')
     p.add_argument('--suite', nargs='+', choices=SUITES, default=list(SUITES),
                    help='suites to run (default: all)')
     p.add_argument('--quick', action='store_true', help='fewer repetitions (smoke run)')
-    p.add_argument('--out', default='docs/benchmarks.md', help='Markdown file to write')
+    p.add_argument('--out', default=None, type=output_file(('.md',)), metavar='FILE',
+                   help="Markdown file to write (default: the source checkout's "
+                        'docs/benchmarks.md)')
     p.set_defaults(func=_run)
 
 
 def _run(args):
     from ..benchmarks.runner import run_suites
-    run_suites(args.suite, args.out, quick=args.quick)
+    docs = source_checkout_docs()
+    out = args.out or docs
+    if out is None:
+        raise UsageError('--out is required outside a source checkout (no docs/benchmarks.md '
+                         'next to the package)')
+    # The per-suite sections live in docs/bench/ of the checkout only; a file named by --out
+    # elsewhere gets the suites of this run and nothing is written beside it.
+    in_docs = docs is not None and os.path.abspath(out) == docs
+    section_dir = os.path.join(os.path.dirname(docs), 'bench') if in_docs else None
+    print(f'[bench] writing {os.path.abspath(out)}', flush=True)
+    run_suites(args.suite, out, quick=args.quick, section_dir=section_dir)
     return 0
