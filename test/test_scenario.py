@@ -254,16 +254,19 @@ def test_cli_contract_keys_header_and_files(tmp_path, capsys):
         == summary['outcome']
 
 
-def test_cli_flags_override_the_scenario_file(tmp_path):
+def test_cli_flags_override_the_scenario_file(tmp_path, capsys):
     out = tmp_path / 'step'
+    # 0.2 s cannot reach the goal 1.7 m away: outcome timeout, exit status 1 (the policy)
     assert _cli(['--scenario', 'step', '--open-loop', '--duration', '0.2', '--goal', '1', '1',
-                 '11', '--no-plot', '--out', str(out)]) == 0
+                 '11', '--no-plot', '--out', str(out)]) == 1
     summary, rows = _read_outputs(out)
+    assert summary['outcome'] == 'timeout'
     assert summary['failed_rotor'] == 4 and summary['fault_injected_at'] == 0.0
     assert summary['sim_time'] == pytest.approx(0.2)
     assert not (out / 'plot.png').exists()
-    with pytest.raises(ScenarioError, match='failed_rotor'):
+    with pytest.raises(SystemExit, match='2'):          # refused by the argument type
         _cli(['--failed-rotor', '7', '--out', str(out)])
+    assert 'argument --failed-rotor: must be in [0, 4], got 7' in capsys.readouterr().err
 
 
 def test_cli_runs_the_flight_controller(tmp_path):

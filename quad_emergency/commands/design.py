@@ -7,7 +7,12 @@ import numpy as np
 
 from ..core import trim
 from ..core.vehicle import load_vehicle
-from .common import add_vehicle_option
+from .common import (UsageError, add_failed_rotor_option, add_vehicle_option, bounded_float,
+                     bounded_int, output_dir)
+
+#: Largest --rho-points and number of --tilts (each point is a Newton solve, about 1 ms).
+MAX_RHO_POINTS = 1001
+MAX_TILTS = 50
 
 
 def register(subparsers):
@@ -15,22 +20,30 @@ def register(subparsers):
     p = subparsers.add_parser('design-sweep',
                               help='sweep hover power over tilt and rho; write PNG and CSV')
     add_vehicle_option(p)
-    p.add_argument('--failed-rotor', type=int, nargs='+', default=[4], metavar='N')
-    p.add_argument('--tilts', type=float, nargs='+', default=[0.0, 0.1, 0.2, 0.3, 0.4, 0.5],
-                   metavar='A', help='tilt magnitudes [rad]')
-    p.add_argument('--rho-max', type=float, default=1.5)
-    p.add_argument('--rho-points', type=int, default=61)
-    p.add_argument('--out', required=True, metavar='DIR', help='output folder')
+    add_failed_rotor_option(p)
+    p.add_argument('--tilts', type=bounded_float(0.0, 1.5, unit=' rad'), nargs='+',
+                   default=[0.0, 0.1, 0.2, 0.3, 0.4, 0.5], metavar='A',
+                   help=f'tilt magnitudes in [0, 1.5] rad (at most {MAX_TILTS})')
+    p.add_argument('--rho-max', type=bounded_float(0.0, 100.0, open_minimum=True),
+                   default=1.5, help='largest rho, in (0, 100] (default 1.5)')
+    p.add_argument('--rho-points', type=bounded_int(2, MAX_RHO_POINTS), default=61,
+                   help=f'number of rho values, 2-{MAX_RHO_POINTS} (default 61)')
+    p.add_argument('--out', required=True, metavar='DIR', type=output_dir,
+                   help='output folder')
     p.set_defaults(func=_run)
 
 
 def _run(args):
+    if len(args.tilts) > MAX_TILTS:
+        raise UsageError(f'--tilts: at most {MAX_TILTS} values, got {len(args.tilts)}')
     vehicle = load_vehicle(args.vehicle)
-    if args.rho_points < 2 or not args.rho_max > 0:
-        raise ValueError('--rho-points must be >= 2 and --rho-max > 0')
+    best = [trim.best_relaxed_hover(vehicle, args.failed_rotor, tilt=a) for a in args.tilts]
+    if not any(sol.feasible for sol in best):
+        raise trim.InfeasibleVehicle(
+            f'no relaxed hover with rotor(s) {args.failed_rotor} failed at any tilt of --tilts '
+            f'(mass {vehicle.mass:g} kg), e.g. tilt {args.tilts[0]:g} rad: {best[0].reason}')
     rhos = np.linspace(0.0, args.rho_max, args.rho_points)
     power, raw = trim.power_sweep(vehicle, args.failed_rotor, args.tilts, rhos)
-    best = [trim.best_relaxed_hover(vehicle, args.failed_rotor, tilt=a) for a in args.tilts]
     os.makedirs(args.out, exist_ok=True)
     csv_path = os.path.join(args.out, 'design_sweep.csv')
     with open(csv_path, 'w', newline='', encoding='utf-8') as stream:
@@ -45,6 +58,9 @@ def _run(args):
                                 power, raw, best)
     print(f'{"tilt rad":>8s} {"best rho":>9s} {"power W":>9s}   (rho = 0: power W, feasible)')
     for a, sol, i in zip(args.tilts, best, range(len(best))):
+        if not sol.feasible:
+            print(f'{a:8.3f}  infeasible: {sol.reason}')
+            continue
         print(f'{a:8.3f} {sol.rho:9.4f} {sol.power:9.3f}   ({_num(raw[i, 0])}, '
               f'{bool(np.isfinite(power[i, 0]))})')
     print(f'wrote {csv_path}\nwrote {png_path}')

@@ -4,23 +4,25 @@ import math
 
 from ..core import trim
 from ..core.vehicle import load_vehicle
-from .common import add_vehicle_option, print_json
+from .common import (add_failed_rotor_option, add_vehicle_option, bounded_float, finite_float,
+                     print_json)
 
 
 def register(subparsers):
     """Add the ``hover`` and ``hover-table`` subcommands."""
     p = subparsers.add_parser('hover', help='solve the relaxed hover after a rotor failure')
     add_vehicle_option(p)
-    p.add_argument('--failed-rotor', type=int, nargs='+', default=[4], metavar='N',
-                   help='failed rotor(s), 1-4: one rotor or two opposing (default 4)')
+    add_failed_rotor_option(p, allow_adjacent=True, help=(
+        'failed rotor(s), 1-4: one rotor or two opposing (default 4); two adjacent ones are '
+        'answered with "no relaxed hover"'))
     group = p.add_mutually_exclusive_group()
-    group.add_argument('--rho', type=float, default=None,
-                       help='(omega_opposite / omega_adjacent)^2, eq. (add_constraints); '
+    group.add_argument('--rho', type=bounded_float(0.0), default=None,
+                       help='(omega_opposite / omega_adjacent)^2 >= 0, eq. (add_constraints); '
                             'default 0')
     group.add_argument('--best-rho', action='store_true',
                        help='choose rho for minimum power (online choice)')
-    p.add_argument('--tilt', type=float, default=None, metavar='A',
-                   help='override rotor_tilt with [A, -A, A, -A] rad')
+    p.add_argument('--tilt', type=finite_float, default=None,
+                   metavar='A', help='override rotor_tilt with [A, -A, A, -A] rad')
     p.add_argument('--sensitivity', action='store_true',
                    help='also print the elasticities of power, yaw rate and rotor speed '
                         'with respect to the vehicle parameters')
@@ -78,7 +80,11 @@ def format_solution(sol):
 
 
 def paper_table(vehicle):
-    """Return rows (label, paper W, ours W, diff %, rho, r, rotor speeds) of the three cases."""
+    """Return rows (label, paper W, ours W, diff %, rho, r, rotor speeds, feasible, reason).
+
+    An infeasible case (speed limit, advance ratio, no convergence) has ``feasible`` False
+    and the trim's ``reason``; its numbers are those of the rejected solution (NaN if none).
+    """
     rows = []
     for case in trim.PAPER_CASES:
         if case['rho'] is None:
@@ -88,19 +94,23 @@ def paper_table(vehicle):
         rows.append(dict(case=case['label'], paper_power=case['power'], power=sol.power,
                          diff_percent=100.0 * (sol.power - case['power']) / case['power'],
                          rho=sol.rho, r=sol.omega_body[2], rotor_speeds=sol.rotor_speeds,
-                         thrusts=sol.thrusts, feasible=sol.feasible))
+                         thrusts=sol.thrusts, feasible=sol.feasible, reason=sol.reason))
     return rows
 
 
 def _table(args):
     rows = paper_table(load_vehicle(args.vehicle))
+    code = 0 if all(row['feasible'] for row in rows) else 1
     if args.json:
         print_json(rows)
-        return 0
+        return code
     print(f'{"case":24s} {"paper W":>8s} {"ours W":>9s} {"diff %":>7s} {"rho":>7s} '
           f'{"r rad/s":>8s}  rotor speeds rad/s')
     for row in rows:
+        if not row['feasible']:
+            print(f'{row["case"]:24s} {row["paper_power"]:8.2f}  infeasible: {row["reason"]}')
+            continue
         speeds = ', '.join(f'{w:.1f}' for w in row['rotor_speeds'])
         print(f'{row["case"]:24s} {row["paper_power"]:8.2f} {row["power"]:9.3f} '
               f'{row["diff_percent"]:+7.2f} {row["rho"]:7.3f} {row["r"]:8.2f}  ({speeds})')
-    return 0
+    return code

@@ -3,8 +3,8 @@
 import sys
 import time
 
-from .common import add_vehicle_option, print_json
-from ..core.fileio import ConfigError
+from .common import (add_failed_rotor_option, add_vehicle_option, bounded_float, finite_float,
+                     input_file, plot_file, print_json)
 
 NAME = 'landing-spot'
 
@@ -16,33 +16,40 @@ def register(subparsers):
         description='Find the landing spot of minimum cost J = a/r + b d on the map\'s '
                     'Generalized Voronoi Diagram within the horizon. Without --horizon the '
                     'energy horizon is computed from --config and the relaxed-hover power '
-                    'of the trim with the failed rotor.')
-    p.add_argument('--map', required=True, metavar='FILE', help='obstacle map (maps/*.yaml)')
-    p.add_argument('--position', required=True, nargs=3, type=float, metavar=('X', 'Y', 'Z'),
-                   help='vehicle position [m; world ENU]')
-    p.add_argument('--horizon', type=float, metavar='M',
+                    'of the trim with the failed rotor. A --position inside an obstacle or '
+                    'outside the map is refused.')
+    p.add_argument('--map', required=True, metavar='FILE', type=input_file,
+                   help='obstacle map (maps/*.yaml)')
+    p.add_argument('--position', required=True, nargs=3, type=finite_float,
+                   metavar=('X', 'Y', 'Z'), help='vehicle position [m; world ENU], in free space')
+    p.add_argument('--horizon', type=bounded_float(0.0, open_minimum=True, unit=' m'),
+                   metavar='M',
                    help='largest 3-D distance to the spot [m] (default: energy horizon)')
-    p.add_argument('--a', type=float, help='clearance weight a [m] (default: from --config)')
-    p.add_argument('--b', type=float, help='distance weight b (default: from --config)')
-    p.add_argument('--resolution', type=float, metavar='R',
-                   help='ground grid spacing [m] (default: from --config)')
-    p.add_argument('--min-clearance', type=float, metavar='M',
+    p.add_argument('--a', type=bounded_float(0.0, unit=' m'),
+                   help='clearance weight a [m] (default: from --config)')
+    p.add_argument('--b', type=bounded_float(0.0),
+                   help='distance weight b (default: from --config)')
+    p.add_argument('--resolution', type=bounded_float(0.0, open_minimum=True, unit=' m'),
+                   metavar='R', help='ground grid spacing [m] (default: from --config)')
+    p.add_argument('--min-clearance', type=bounded_float(0.0, unit=' m'), metavar='M',
                    help='smallest admissible clearance [m] (default: from --config)')
-    p.add_argument('--config', metavar='FILE', default=None,
+    p.add_argument('--config', metavar='FILE', default=None, type=input_file,
                    help='landing parameters (default: config/landing.yaml)')
     add_vehicle_option(p)
-    p.add_argument('--failed-rotor', type=int, default=4, metavar='N',
-                   help='failed rotor 1..4 for the trim power (default: 4)')
-    p.add_argument('--plot', metavar='FILE', help='write a PNG figure like the paper\'s Fig. 3')
+    add_failed_rotor_option(p, several=False, help='failed rotor 1..4 for the trim power '
+                                                   '(default: 4)')
+    p.add_argument('--plot', metavar='FILE', type=plot_file,
+                   help='write a figure like the paper\'s Fig. 3 (.png, .pdf or .svg)')
     p.add_argument('--json', action='store_true', help='print the result as JSON')
     p.set_defaults(func=_run)
 
 
 def _run(args):
-    from ..core.landing import LandingError, LandingSiteMap, load_landing_config
+    from ..core.landing import LandingSiteMap, NoLandingSpot, load_landing_config
     from ..core.maps import load_map
     config = load_landing_config(args.config)
     obstacle_map = load_map(args.map)
+    obstacle_map.check_position(args.position, '--position')
     a = config.a if args.a is None else args.a
     b = config.b if args.b is None else args.b
     resolution = config.resolution if args.resolution is None else args.resolution
@@ -60,9 +67,7 @@ def _run(args):
         spot = site.select(args.position, horizon=horizon, a=a, b=b,
                            min_clearance=min_clearance)
         time_ms = (time.perf_counter() - t0) * 1e3
-    except ConfigError:
-        raise
-    except (LandingError, ValueError) as exc:
+    except NoLandingSpot as exc:         # a valid query without an answer: exit 1
         print(f'quad-emergency {NAME}: error: {exc}', file=sys.stderr)
         return 1
     result = dict(spot.as_dict(), time_ms=time_ms)
@@ -87,11 +92,10 @@ def _run(args):
 
 def _hover_power(vehicle_path, failed_rotor):
     """Return the relaxed-hover power [W] of the best trim with ``failed_rotor`` failed."""
-    from ..core.landing import LandingError
-    from ..core.trim import best_relaxed_hover
+    from ..core.trim import InfeasibleVehicle, best_relaxed_hover
     from ..core.vehicle import load_vehicle
     solution = best_relaxed_hover(load_vehicle(vehicle_path), failed_rotors=(failed_rotor,))
     if not solution.feasible:
-        raise LandingError(f'no feasible relaxed hover with rotor {failed_rotor} failed '
-                           f'({solution.reason}); give --horizon instead')
+        raise InfeasibleVehicle(f'no feasible relaxed hover with rotor {failed_rotor} failed '
+                                f'({solution.reason}); give --horizon instead')
     return float(solution.power)
