@@ -37,6 +37,7 @@ def _run(args):
     if len(args.tilts) > MAX_TILTS:
         raise UsageError(f'--tilts: at most {MAX_TILTS} values, got {len(args.tilts)}')
     vehicle = load_vehicle(args.vehicle)
+    trim.check_hover_capability(vehicle, where=args.vehicle or 'vehicle')
     best = [trim.best_relaxed_hover(vehicle, args.failed_rotor, tilt=a) for a in args.tilts]
     if not any(sol.feasible for sol in best):
         raise trim.InfeasibleVehicle(

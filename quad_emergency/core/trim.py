@@ -27,6 +27,7 @@ import numpy as np
 from scipy import optimize
 
 from .dynamics import QuadrotorModel
+from .vehicle import static_thrust_to_weight
 
 #: Tolerated thrust error of eq. (prop_f) from reverse flow, see :func:`max_advance_ratio`.
 DEFAULT_REVERSE_FLOW_TOLERANCE = 0.02
@@ -585,7 +586,7 @@ def nominal_hover_speeds(vehicle):
     return speeds
 
 
-def check_hover_capability(vehicle, failures=(), rho=0.0):
+def check_hover_capability(vehicle, failures=(), rho=0.0, where='vehicle'):
     """Check that ``vehicle`` hovers on four rotors and after each failure in ``failures``.
 
     Parameters
@@ -596,6 +597,8 @@ def check_hover_capability(vehicle, failures=(), rho=0.0):
         gain schedules for) whose relaxed hover must be feasible.
     rho : float
         eq. (add_constraints) of those relaxed hovers (the controller's trim).
+    where : str
+        Prefix of the message (e.g. the vehicle file).
 
     Raises
     ------
@@ -609,11 +612,12 @@ def check_hover_capability(vehicle, failures=(), rho=0.0):
     needed = max(abs(w) for w in speeds)
     if needed > vehicle.max_rotor_speed:
         raise InfeasibleVehicle(
-            f'vehicle: no hover even on four rotors: mass {vehicle.mass:g} kg needs '
-            f'{needed:.1f} rad/s > max_rotor_speed {vehicle.max_rotor_speed:g} rad/s')
+            f'{where}: no hover even on four rotors: mass {vehicle.mass:g} kg needs '
+            f'{needed:.1f} rad/s > max_rotor_speed {vehicle.max_rotor_speed:g} rad/s (static '
+            f'thrust-to-weight {static_thrust_to_weight(vehicle):.2f})')
     for failed in failures:
         sol = solve_relaxed_hover(vehicle, failed, rho)
         if not sol.feasible:
             raise InfeasibleVehicle(
-                f'vehicle: no relaxed hover with rotor(s) {list(failed)} failed (mass '
+                f'{where}: no relaxed hover with rotor(s) {list(failed)} failed (mass '
                 f'{vehicle.mass:g} kg, tilt {list(sol.tilt)} rad, rho = {rho:g}): {sol.reason}')
