@@ -37,6 +37,6 @@ def run(quick=False):
             'config/mission.yaml and config/landing.yaml. "min clearance" is the smallest '
             'distance of the logged (20 Hz) positions to any obstacle (the planner keeps '
             '10 m); "energy" is the motor energy of eq. (motor_power) over the whole run, '
-            'against the 20 kJ battery of config/sim.yaml (80 % usable). "spot + plan" is the wall '
-            'time of the selector and the planner, which the in-process bus also charges in '
-            'simulated time while the vehicle holds.\n')
+            'against the 20 kJ battery of config/sim.yaml (80 % usable). "spot + plan" is '
+            'the wall time of the selector and the planner, which the in-process bus also '
+            'charges in simulated time while the vehicle holds.\n')

@@ -27,6 +27,7 @@ import numpy as np
 from scipy import optimize
 
 from .dynamics import QuadrotorModel
+from .vehicle import static_thrust_to_weight
 
 #: Tolerated thrust error of eq. (prop_f) from reverse flow, see :func:`max_advance_ratio`.
 DEFAULT_REVERSE_FLOW_TOLERANCE = 0.02
@@ -69,6 +70,10 @@ DEFAULT_MAX_ADVANCE_RATIO = max_advance_ratio()
 
 class TrimInputError(ValueError):
     """The trim was asked something malformed (rotor number, rho, tilt)."""
+
+
+class InfeasibleVehicle(ValueError):
+    """The vehicle cannot hover on four rotors, or has no relaxed hover it must be ready for."""
 
 
 @dataclass(frozen=True)
@@ -558,7 +563,7 @@ def nominal_hover_speeds(vehicle):
 
     Raises
     ------
-    ValueError
+    InfeasibleVehicle
         If no hover is found or the horizontal force does not vanish (asymmetric tilts).
     """
     rotors = QuadrotorModel(vehicle).rotors
@@ -576,6 +581,43 @@ def nominal_hover_speeds(vehicle):
     force, torque, _ = rotors.wrench(speeds, (0.0, 0.0, 0.0))
     res = max(abs(force[0]), abs(force[1]), abs(force[2] - vehicle.weight), *map(abs, torque))
     if not sol.success or res > 1e-8 * vehicle.weight:
-        raise ValueError(f'no level 4-rotor hover for this vehicle (residual {res:.2e} N or '
-                         f'N m; asymmetric rotor tilts leave a horizontal force)')
+        raise InfeasibleVehicle(f'no level 4-rotor hover for this vehicle (residual {res:.2e} N '
+                                f'or N m; asymmetric rotor tilts leave a horizontal force)')
     return speeds
+
+
+def check_hover_capability(vehicle, failures=(), rho=0.0, where='vehicle'):
+    """Check that ``vehicle`` hovers on four rotors and after each failure in ``failures``.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    failures : iterable of sequences of int
+        1-based failed rotor sets (e.g. ``[(1,), (2,), (3,), (4,)]``, what a controller builds
+        gain schedules for) whose relaxed hover must be feasible.
+    rho : float
+        eq. (add_constraints) of those relaxed hovers (the controller's trim).
+    where : str
+        Prefix of the message (e.g. the vehicle file).
+
+    Raises
+    ------
+    InfeasibleVehicle
+        Naming the first failure without a feasible relaxed hover and why (speed limit,
+        advance ratio of the tilted rotors, no convergence), or the four-rotor hover's speed.
+    TrimInputError
+        For a malformed rotor set or rho.
+    """
+    speeds = nominal_hover_speeds(vehicle)
+    needed = max(abs(w) for w in speeds)
+    if needed > vehicle.max_rotor_speed:
+        raise InfeasibleVehicle(
+            f'{where}: no hover even on four rotors: mass {vehicle.mass:g} kg needs '
+            f'{needed:.1f} rad/s > max_rotor_speed {vehicle.max_rotor_speed:g} rad/s (static '
+            f'thrust-to-weight {static_thrust_to_weight(vehicle):.2f})')
+    for failed in failures:
+        sol = solve_relaxed_hover(vehicle, failed, rho)
+        if not sol.feasible:
+            raise InfeasibleVehicle(
+                f'{where}: no relaxed hover with rotor(s) {list(failed)} failed (mass '
+                f'{vehicle.mass:g} kg, tilt {list(sol.tilt)} rad, rho = {rho:g}): {sol.reason}')
