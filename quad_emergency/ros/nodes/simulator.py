@@ -1,0 +1,317 @@
+"""``simulator``: the vehicle. Owns time (/clock), steps the physics, publishes the sensors.
+
+The node wraps :class:`~quad_emergency.core.components.SimulatorComponent` (the same object the
+in-process bus steps) with its own loop instead of a timer, in one of two modes:
+
+``lockstep`` (default)
+    The simulator advances one control period (``control_period``, from config/controller.yaml
+    ``rate_hz``) only once the rotor command stamped for that period has arrived, so a run does
+    not depend on the machine's speed; everything else (detection, spot selection, planning)
+    runs meanwhile in its own node, and the vehicle flies on the last command while it waits
+    for nothing else. A sensor sample lost on the best-effort topics is re-sent after
+    ``resend_after`` of wall time.
+``real_time``
+    The simulator follows the wall clock and steps with whatever command has arrived; a period
+    whose command is older than the period is a deadline miss (counted, with the command's
+    age and the odometry -> command round trip, in the ``stats_file`` JSON).
+
+Before the first step it waits (``graph_timeout``) until every contract subscriber of its
+sensor topics and a publisher of /quad/rotor_command are matched, then holds t = 0 (re-sending
+the first samples) until the first command arrives. The scenario: start in 4-rotor hover at
+``start``, ``failed_rotors`` (e.g. '4' or '2,4'; '' for none) stop at ``failure_time``.
+After touchdown it keeps stepping for ``linger`` seconds, then idles until shut down.
+"""
+
+import json
+import math
+import sys
+import threading
+import time
+
+import numpy as np
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from ...core.components import SimulatorComponent
+from ...core.fileio import ConfigError
+from ...core.scenario import Scenario, initial_state
+from ...core.sim import Simulator, sim_config_from_mapping
+from ...core.topics import (BY_NAME, CLOCK, ROTOR_COMMAND, SIMULATOR, TOUCHDOWN, TRUTH)
+from .. import convert
+from ..node import CONFIG_ERRORS
+from ..params import (ParameterError, declare_checked, declare_from_yaml, exit_on_config_error,
+                      read_yaml_parameters, reject_unknown_parameters)
+from ..qos import profile
+from . import config_path, vehicle_from_params
+
+MODES = ('lockstep', 'real_time')
+_EPS_T = 1e-9
+
+
+def parse_rotors(text, name='failed_rotors'):
+    """Return the rotors of a parameter like '4' or '2,4' ('' for none) as a tuple of ints.
+
+    Raises
+    ------
+    ParameterError
+        If an entry is not an integer (the scenario checks the numbers themselves).
+    """
+    parts = [p for p in str(text).replace(' ', ',').split(',') if p]
+    try:
+        return tuple(int(p) for p in parts)
+    except ValueError:
+        raise ParameterError(f"parameter '{name}': expected rotor numbers like '4' or '2,4', "
+                             f'got {text!r}') from None
+
+
+def _control_rate():
+    """Return config/controller.yaml's ``rate_hz`` (the default control period's source)."""
+    for leaf in read_yaml_parameters(config_path('controller.yaml')):
+        if leaf.name == 'rate_hz':
+            return float(leaf.default)
+    raise ConfigError('config/controller.yaml has no rate_hz')
+
+
+class SimulatorNode(Node):
+    """The simulator node (see the module docstring)."""
+
+    def __init__(self, **kwargs):
+        super().__init__(SIMULATOR, **kwargs)
+        try:
+            self._configure()
+        except BaseException:
+            self.destroy_node()
+            raise
+        self._cond = threading.Condition()
+        self._command = None                    # the newest RotorSpeeds
+        self._command_wall = None               # wall time it arrived [s]
+        self._publishers = {name: self.create_publisher(convert.converter(name).msg_type,
+                                                        name, profile(name))
+                            for name in self.component.outputs}
+        self._clock = self.create_publisher(Clock, CLOCK, profile(CLOCK))
+        self.create_subscription(convert.converter(ROTOR_COMMAND).msg_type, ROTOR_COMMAND,
+                                 self._receive, profile(ROTOR_COMMAND))
+        self.rejected = 0
+        self.stats = {'mode': self.mode, 'periods': 0, 'deadline_misses': 0, 'resends': 0,
+                      'round_trip_ms': [], 'command_age_ms': [], 'step_wall_ms': []}
+
+    def _configure(self):
+        self.frames = convert.Frames(
+            map=declare_checked(self, 'map_frame', 'map', description='world ENU frame'),
+            base=declare_checked(self, 'base_frame', 'base_link',
+                                 description='body FLU frame of the vehicle'))
+        vehicle = vehicle_from_params(self)
+        where = f'{self.get_name()} parameters'
+        cfg = sim_config_from_mapping(declare_from_yaml(self, config_path('sim.yaml')), where)
+        start = declare_checked(self, 'start', [0.0, 0.0, 10.0], 'm',
+                                'hover position at t = 0, world ENU')
+        rotors = parse_rotors(declare_checked(self, 'failed_rotors', '', description=(
+            "rotors that fail, '4' or '2,4' ('' for none)")))
+        failure_time = declare_checked(self, 'failure_time', 2.0, 's', 'time of the failure')
+        self.mode = declare_checked(self, 'mode', 'lockstep',
+                                    description='lockstep or real_time')
+        if self.mode not in MODES:
+            raise ParameterError(f"parameter 'mode': expected one of {', '.join(MODES)}, "
+                                 f'got {self.mode!r}')
+        self.period = declare_checked(self, 'control_period', 1.0 / _control_rate(), 's',
+                                      'period the simulator advances by per command '
+                                      '(default 1 / rate_hz of config/controller.yaml)',
+                                      (1e-4, 0.1))
+        truth = declare_checked(self, 'truth_period', 0.01, 's', 'between /sim/truth samples',
+                                (1e-4, 10.0))
+        battery = declare_checked(self, 'battery_period', 0.1, 's',
+                                  'between /quad/battery samples', (1e-3, 10.0))
+        self.duration = declare_checked(self, 'duration', 0.0, 's',
+                                        'stop stepping after this simulated time (0: never)',
+                                        (0.0, 1e6))
+        self.linger = declare_checked(self, 'linger', 1.0, 's',
+                                      'simulated time to go on after touchdown', (0.0, 60.0))
+        self.graph_timeout = declare_checked(self, 'graph_timeout', 120.0, 's',
+                                             'wall time to wait for the other nodes',
+                                             (0.0, 3600.0))
+        self.resend_after = declare_checked(self, 'resend_after', 0.05, 's',
+                                            'lockstep: wall time before re-sending samples',
+                                            (1e-3, 10.0))
+        self.stall_timeout = declare_checked(self, 'stall_timeout', 30.0, 's',
+                                             'lockstep: wall time without a command that ends '
+                                             'the run', (0.1, 3600.0))
+        self.truth_subscribers = declare_checked(self, 'truth_subscribers', 0,
+                                                 description='recorders of /sim/truth to wait '
+                                                             'for before the first step')
+        self.stats_file = declare_checked(self, 'stats_file', '',
+                                          description='write timing statistics (JSON) here '
+                                                      'at exit')
+        reject_unknown_parameters(self)
+        scenario = Scenario(name=self.get_name(), start=tuple(start), failed_rotor=rotors,
+                            failure_time=failure_time,
+                            duration=max(self.duration, failure_time + 1.0))
+        state, _, _ = initial_state(scenario, vehicle)
+        sim = Simulator(vehicle, cfg, state)
+        if rotors:
+            sim.schedule_failure(rotors, failure_time)
+        ratio = self.period / cfg.dt
+        self.steps = int(round(ratio))
+        if abs(ratio - self.steps) > 1e-6 or self.steps < 1:
+            raise ParameterError(f"parameter 'control_period': {self.period} s is not a whole "
+                                 f'number of simulator steps of {cfg.dt} s')
+        self.component = SimulatorComponent(sim, odometry_period=self.period,
+                                            battery_period=battery, truth_period=truth)
+
+    # -- messages -----------------------------------------------------------------------------
+    def _receive(self, msg):
+        try:
+            sample = convert.from_msg(ROTOR_COMMAND, msg, self.frames)
+        except convert.MessageError as exc:
+            self.rejected += 1
+            self.get_logger().warning(f'{ROTOR_COMMAND}: rejected a message: {exc}',
+                                      throttle_duration_sec=1.0)
+            return
+        with self._cond:
+            self._command = sample
+            self._command_wall = time.perf_counter()
+            self._cond.notify_all()
+
+    def _publish(self, outputs):
+        for name, sample in outputs:
+            self._publishers[name].publish(convert.to_msg(name, sample, self.frames,
+                                                          self.component.t))
+
+    def _publish_clock(self, t):
+        self._clock.publish(convert.clock_to_msg(t))
+
+    # -- the loop -------------------------------------------------------------------------------
+    def wait_for_graph(self):
+        """Wait until the contract's subscribers of the sensors and a commander are matched."""
+        need = {name: len(BY_NAME[name].subscribers) for name in self.component.outputs}
+        need[TRUTH] = self.truth_subscribers
+        deadline = time.monotonic() + self.graph_timeout
+        with self._cond:
+            while True:
+                missing = [f'{name} ({self._publishers[name].get_subscription_count()}/{n} '
+                           f'subscribers)' for name, n in need.items()
+                           if self._publishers[name].get_subscription_count() < n]
+                if self.count_publishers(ROTOR_COMMAND) < 1:
+                    missing.append(f'{ROTOR_COMMAND} (no publisher)')
+                if not missing:
+                    return
+                if time.monotonic() > deadline:
+                    raise TimeoutError(f'after {self.graph_timeout:g} s still waiting for '
+                                       f'{", ".join(missing)}')
+                self._cond.wait(0.05)          # discovery has no event in rclpy: poll
+
+    def _await_command(self, t):
+        """Lockstep: block until a command stamped >= t [s] arrives (re-sending samples)."""
+        began = time.monotonic()
+        last_send = began
+        with self._cond:
+            while self._command is None or self._command.t < t - _EPS_T:
+                now = time.monotonic()
+                if now - began > self.stall_timeout:
+                    raise TimeoutError(f'no rotor command for t = {t:.3f} s within '
+                                       f'{self.stall_timeout:g} s')
+                if now - last_send >= self.resend_after:
+                    last_send = now
+                    self.stats['resends'] += 1
+                    self._publish_clock(self.component.t)
+                    self._publish(self.component.resend())
+                self._cond.wait(self.resend_after)
+            return self._command, self._command_wall
+
+    def run(self):
+        """Step the vehicle until the duration, or ``linger`` after touchdown."""
+        comp = self.component
+        self.wait_for_graph()
+        t0 = comp.t
+        self._publish_clock(t0)
+        sent_wall = time.perf_counter()
+        self._publish(comp.start(t0))
+        wall0 = time.perf_counter()
+        k = 0
+        end = math.inf
+        while comp.t < end - _EPS_T:
+            t_k = t0 + k * self.period
+            if self.mode == 'lockstep':
+                cmd, arrived = self._await_command(t_k)
+                self.stats['round_trip_ms'].append((arrived - sent_wall) * 1e3)
+            else:
+                pause = wall0 + (t_k - t0) - time.perf_counter()
+                if pause > 0:
+                    with self._cond:
+                        self._cond.wait(pause)
+                with self._cond:
+                    cmd = self._command
+                age = math.inf if cmd is None else t_k - cmd.t
+                self.stats['command_age_ms'].append(age * 1e3)
+                if age > self.period + _EPS_T:
+                    self.stats['deadline_misses'] += 1
+            if cmd is not None:
+                comp.handle(ROTOR_COMMAND, cmd, t_k)
+            began = time.perf_counter()
+            for _ in range(self.steps):
+                out = comp.step()
+                if any(name == TOUCHDOWN for name, _ in out):
+                    end = min(end, comp.t + self.linger)
+                self._publish(out)
+            self._publish_clock(comp.t)
+            sent_wall = time.perf_counter()
+            self.stats['step_wall_ms'].append((sent_wall - began) * 1e3)
+            self.stats['periods'] += 1
+            k += 1
+            if self.duration and comp.t >= self.duration - _EPS_T:
+                break
+        self.stats['sim_time'] = comp.t - t0
+        self.stats['wall_time'] = time.perf_counter() - wall0
+        self.get_logger().info(f'stopped stepping at t = {comp.t:.3f} s '
+                               f'({self.stats["sim_time"] / self.stats["wall_time"]:.2f}x '
+                               f'real time)')
+
+    def write_stats(self):
+        """Write the timing statistics to ``stats_file`` (percentiles, not every sample)."""
+        if not self.stats_file:
+            return
+        out = {k: v for k, v in self.stats.items() if not isinstance(v, list)}
+        for key in ('round_trip_ms', 'command_age_ms', 'step_wall_ms'):
+            values = np.asarray([v for v in self.stats[key] if math.isfinite(v)])
+            if values.size:
+                out[key] = {f'p{q}': float(np.percentile(values, q)) for q in (50, 90, 99, 100)}
+        with open(self.stats_file, 'w', encoding='utf-8') as f:
+            json.dump(out, f, indent=2)
+
+
+def main(args=None):
+    """Run the simulator node: construct, wait for the graph, step; exit 1 on a stall."""
+    rclpy.init(args=args)
+    node = None
+    code = 0
+    try:
+        try:
+            node = SimulatorNode()
+        except CONFIG_ERRORS as exc:
+            exit_on_config_error(SIMULATOR, exc)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        spinner = threading.Thread(target=executor.spin, daemon=True, name='simulator-spin')
+        spinner.start()
+        try:
+            node.run()
+        except TimeoutError as exc:
+            print(f'{SIMULATOR}: error: {exc}', file=sys.stderr, flush=True)
+            code = 1
+        node.write_stats()
+        if code == 0:
+            spinner.join()          # idle until shut down (SIGINT)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.write_stats()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    if code:
+        raise SystemExit(code)
+
+
+if __name__ == '__main__':
+    main()
