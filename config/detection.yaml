@@ -41,3 +41,23 @@ decay_modes: [instant, lag]        # spin-down shapes tested (lag: motor time co
 esc_relative_tolerance: 0.1        # -, speed deficit accepted as model error (fraction)
 esc_samples: 2                     # consecutive deficient samples that flag a rotor
 esc_timeout: 0.1                   # s, flag without IMU confirmation -> telemetry warning
+
+# IMU health (FaultStatus.imu_fault; no rotor is declared from an untrusted stream)
+stuck_samples: 4                   # samples; this many bit-identical gyro (or accel) vectors in a
+                                   # row with advancing stamps = stuck (noise makes a repeat
+                                   # ~impossible: docs/detection.md); 0 switches the check off
+noise_evidence: 32                 # samples; changing in a row before the stuck check arms (a
+                                   # noise-free simulated stream repeats at rest)
+gyro_range: 139.6                  # rad/s, gyro full scale (8000 deg/s; the relaxed hover spins at
+                                   # 95 rad/s): at or beyond = saturated
+specific_force_margin: 15.0        # m/s^2, |accel| beyond full thrust / mass + this (or a_z below
+                                   # minus this) is no thrust the rotors can make
+implausible_samples: 2             # samples in a row that are implausible -> 'implausible'
+
+# Loss inside an IMU dropout: the absolute residual after the gap against the one before it
+gap_angular_model_error: [3.0, 3.0, 5.0]   # rad/s^2, change of the angular level across a gap
+gap_linear_model_error: [0.4, 0.4, 0.4]    # m/s^2, change of the specific-force level (drag)
+gap_test_span: 0.25                # s, from the last sample before the gap to the newest compared
+
+# Operating envelope (docs/detection.md): no declaration outside it
+airspeed_limit: 30.0               # m/s, airspeed estimated from the lateral drag residual

@@ -11,11 +11,13 @@ from scipy import stats
 
 from quad_emergency.benchmarks.detection import controller_for, make_run
 from quad_emergency.core.control import load_controller_config
-from quad_emergency.core.detection import (DetectionConfig, DetectionConfigError,
-                                           DetectorInputWarning, RotorFailureDetector,
-                                           _MotorModel, detection_config_from_mapping,
+from quad_emergency.core.control import FlightController
+from quad_emergency.core.detection import (IMU_IMPLAUSIBLE, IMU_STUCK, DetectionConfig,
+                                           DetectionConfigError, DetectorInputWarning,
+                                           ImuHealth, RotorFailureDetector, _MotorModel,
+                                           detection_config_from_mapping,
                                            load_detection_config)
-from quad_emergency.core.scenario import run_scenario
+from quad_emergency.core.scenario import Scenario, initial_state, make_sim_config, run_scenario
 from quad_emergency.core.signals import ImuSample, RotorSpeeds
 from quad_emergency.core.sim import SimConfig, Simulator
 from quad_emergency.core.trim import nominal_hover_speeds
@@ -340,6 +342,9 @@ def test_shipped_config_is_the_default():
     ({'linear_model_error': [0.1, 0.2]}, ['linear_model_error', '2']),
     ({'esc_samples': 0}, ['esc_samples', '0']),
     ({'min_loss_fraction': 3.0}, ['min_loss_fraction', '3.0']),
+    ({'stuck_samples': 1}, ['stuck_samples', '1']),
+    ({'gyro_range': 0.0}, ['gyro_range', '0.0']),
+    ({'gap_linear_model_error': [0.4, -0.1, 0.4]}, ['gap_linear_model_error', '-0.1']),
 ])
 def test_bad_config_names_key_and_value(data, words):
     with pytest.raises(DetectionConfigError) as err:
@@ -387,3 +392,223 @@ def test_latency_goal_over_conditions_and_seeds(vehicle, controller_config):
 def test_no_alarm_in_a_minute_of_aggressive_flight(vehicle, controller_config):
     det, _ = fly(vehicle, controller_config, 'mixed', seed=21, duration=60.0)
     assert det.decision is None and det.gaps == 0
+
+
+# -- IMU health -----------------------------------------------------------------------------------
+class Tamper(Feed):
+    """Feed IMU samples rewritten by ``edit(sample) -> sample``; record the status after each."""
+
+    def __init__(self, detector, edit, **kw):
+        super().__init__(detector, esc=False, **kw)
+        self.edit = edit
+        self.trace = []                   # (t, FaultStatus) after every IMU sample
+
+    def update_imu(self, sample):
+        """Feed the edited sample and record the status."""
+        ok = super().update_imu(self.edit(sample))
+        self.trace.append((sample.t, self.detector.status()))
+        return ok
+
+    def first(self, predicate):
+        """Return the first time [s] the status satisfies ``predicate`` (inf if never)."""
+        return next((t for t, st in self.trace if predicate(st)), math.inf)
+
+
+def tamper(found, edit):
+    """Return a ``fly`` feed factory that appends its :class:`Tamper` to ``found``."""
+    return lambda det: found.append(Tamper(det, edit)) or found[-1]
+
+
+def freeze(t0, t1):
+    """Return an IMU edit that repeats the sample at ``t0`` [s] (fresh stamps) until ``t1``."""
+    held = {}
+
+    def edit(sample):
+        if not t0 <= sample.t < t1:
+            return sample
+        first = held.setdefault('s', sample)
+        return ImuSample(sample.t, first.gyro_b.copy(), first.accel_b.copy())
+    return edit
+
+
+def test_imu_health_flags_a_frozen_noisy_stream_but_not_a_noise_free_one():
+    cfg = DetectionConfig()
+    health = ImuHealth(cfg, accel_limit=50.0)
+    rest = ([0.0, 0.0, 0.0], [0.0, 0.0, 9.81])
+    for k in range(200):          # a noise-free stream at rest repeats: no evidence of noise
+        assert health.check(k * 1e-3, *rest) == ''
+    assert not health.noisy
+    rng = np.random.default_rng(1)
+    k0 = 200
+    for k in range(k0, k0 + cfg.noise_evidence):
+        noisy = (list(0.11 * rng.standard_normal(3)), list(9.81 + 0.5 * rng.standard_normal(3)))
+        assert health.check(k * 1e-3, *noisy) == ''
+    assert health.noisy
+    codes = [health.check((k0 + cfg.noise_evidence + j) * 1e-3, noisy[0], noisy[1])
+             for j in range(cfg.stuck_samples)]
+    # the last noisy sample and stuck_samples - 1 repeats: stuck on the stuck_samples-th
+    assert codes[:cfg.stuck_samples - 2] == [''] * (cfg.stuck_samples - 2)
+    assert codes[cfg.stuck_samples - 2] == IMU_STUCK and 'gyro' in health.reason
+    assert health.check(1.0, [0.1, 0.0, 0.0], noisy[1]) == IMU_STUCK       # accel still frozen
+    assert 'accelerometer' in health.reason
+
+
+@pytest.mark.parametrize('gyro, accel', [
+    ([0.0, 0.0, 140.0], [0.0, 0.0, 9.81]),       # at the 8000 deg/s range
+    ([0.0, 0.0, 0.0], [30.0, 0.0, 45.0]),        # beyond full thrust / m + margin
+    ([0.0, 0.0, 0.0], [0.0, 0.0, -20.0]),        # the rotors cannot pull the body down
+])
+def test_imu_health_flags_implausible_data_held_for_more_than_one_sample(vehicle, gyro, accel):
+    health = RotorFailureDetector(vehicle).health
+    assert health.accel_limit == pytest.approx(4 * 4.1 / vehicle.mass + 15.0, abs=0.5)
+    assert health.check(0.0, [0.0, 0.0, 0.0], [0.0, 0.0, 9.81]) == ''
+    assert health.check(0.001, gyro, accel) == '' and health.bad_sample   # one: skipped
+    assert health.check(0.002, gyro, accel) == IMU_IMPLAUSIBLE
+    assert health.check(0.003, [0.0, 0.0, 95.5], [0.1, 0.0, 9.81]) == ''   # relaxed hover spin
+
+
+def test_a_stuck_imu_is_reported_at_once_and_blocks_declarations(vehicle, controller_config):
+    """Frozen (fresh stamps) 0.5-0.6 s while rotor 4 fails at 0.55 s: reported, not declared."""
+    found = []
+    with pytest.warns(DetectorInputWarning, match='stuck'):
+        det, res = fly(vehicle, controller_config, failed=(4,), failure_time=0.55, duration=0.8,
+                       feed=tamper(found, freeze(0.5, 0.6)))
+    feed = found[0]
+    n = det.config.stuck_samples
+    t_stuck = feed.first(lambda st: st.imu_fault == IMU_STUCK)
+    assert t_stuck == pytest.approx(0.5 + (n - 1) * det.config.period)
+    assert all(not st.fault for t, st in feed.trace if t < 0.6)
+    assert all(st.confidence == 0.0 for t, st in feed.trace if t_stuck <= t < 0.6)
+    # trusted again after a warm-up of fresh samples; the loss is then found by the level test
+    assert feed.first(lambda st: st.imu_fault == '' and st.t > 0.6) \
+        <= 0.6 + det.config.warmup + 0.002
+    assert det.decision is not None and det.decision.rotors == (4,) and det.decision.t > 0.69
+
+
+def test_implausible_imu_samples_are_not_a_rotor_failure(vehicle, controller_config):
+    def saturate(sample):
+        if 0.5 <= sample.t < 0.503:
+            return ImuSample(sample.t, np.array([0.0, 0.0, 150.0]), sample.accel_b)
+        if abs(sample.t - 0.55) < 1e-6:      # one spike: skipped, no fault
+            return ImuSample(sample.t, sample.gyro_b, np.array([0.0, 0.0, 80.0]))
+        return sample
+
+    found = []
+    with pytest.warns(DetectorInputWarning, match='implausible'):
+        det, res = fly(vehicle, controller_config, duration=0.9, feed=tamper(found, saturate))
+    feed = found[0]
+    assert feed.first(lambda st: st.imu_fault == IMU_IMPLAUSIBLE) == pytest.approx(0.501)
+    assert det.imu_faults == 1 and det.decision is None and det.armed
+    assert det.status().imu_fault == '' and det.imu_fault_reason == ''
+
+
+# -- a second failure after the latch -------------------------------------------------------------
+def fly_direct(vehicle, controller_config, failures, duration, seed=0, informed=True,
+               detector=None):
+    """Simulate with several failures ``[(rotors, t), ...]``; return (detector, simulator).
+
+    The runner declares once; here every change of ``status().failed_rotors`` is passed to
+    the controller if ``informed`` (else the nominal law flies on, as in the benchmark).
+    """
+    scenario = Scenario(start=(0.0, 0.0, 50.0), noise=True, seed=seed, duration=duration)
+    state, cmd, _ = initial_state(scenario, vehicle)
+    sim = Simulator(vehicle, make_sim_config(scenario), state)
+    for rotors, t in failures:
+        sim.schedule_failure(rotors, t, decay='instant')
+    controller = FlightController(vehicle, controller_config)
+    det = detector or RotorFailureDetector(vehicle)
+    declared, next_tick, imu_t = (), 0.0, None
+    setpoint = np.array(scenario.start)
+    while sim.t < duration - 1e-9:
+        t = sim.t
+        if sim.imu_time != imu_t:
+            imu_t = sim.imu_time
+            det.update_imu(sim.imu())
+            rotors = det.status().failed_rotors
+            if informed and rotors != declared and len(declared) == 0:
+                declared = rotors
+                controller.declare_failure(rotors, t)
+                next_tick = t
+        if t >= next_tick - 1e-9:
+            cmd = controller.update(t, sim.odometry(), setpoint, np.zeros(3))
+            next_tick = t + controller.period
+            det.update_command(RotorSpeeds(t, np.asarray(cmd)))
+        sim.step(cmd)
+    return det, sim
+
+
+@pytest.mark.parametrize('informed, second, limit', [
+    # nominal law flying on: it holds rotor 2 at ~220 rad/s (a quarter of the hover thrust),
+    # so the second loss is a quarter of the first's signature: the latency goal's max
+    (False, 2, LATENCY_MAX),
+    # the fault-tolerant law informed: rotor 3 carries half the weight, an ordinary loss (the
+    # law holds rotor 2 at 0 in the relaxed hover, so its failure would change nothing)
+    (True, 3, LATENCY_GOAL),
+])
+def test_a_second_failure_after_the_latch_is_reported(vehicle, controller_config, informed,
+                                                      second, limit):
+    det, sim = fly_direct(vehicle, controller_config, [((4,), 0.6), ((second,), 2.6)], 2.65,
+                          informed=informed)
+    assert [d.rotors for d in det.decisions] == [(4,), (second,)]
+    st = det.status()
+    assert st.failed_rotors == tuple(sorted((4, second)))
+    assert st.detected_at == det.decision.t < 0.62
+    assert 0.0 < st.updated_at - 2.6 <= limit
+    assert det.decisions[1].confidence > 0.999
+
+
+@pytest.mark.slow
+def test_no_second_declaration_in_20_s_of_relaxed_hover(vehicle, controller_config):
+    det, sim = fly_direct(vehicle, controller_config, [((4,), 0.6)], 20.0, seed=3)
+    assert [d.rotors for d in det.decisions] == [(4,)]
+    assert abs(sim.state_floats[12]) > 80.0, 'the relaxed hover did not spin up'
+    assert det.armed and det.status().imu_fault == ''
+
+
+# -- a pair lost inside a dropout ----------------------------------------------------------------
+@pytest.mark.parametrize('pair', [(1, 3), (2, 4)])
+def test_a_pair_lost_during_a_dropout_is_isolated_after_it(vehicle, controller_config, pair):
+    """The across-gap test compares the absolute residual after the dropout with before it."""
+    with pytest.warns(DetectorInputWarning, match='dropout'):
+        det, res = fly(vehicle, controller_config, failed=pair, failure_time=0.52, duration=0.8,
+                       feed=lambda d: Feed(d, drop=(0.5, 0.55), esc=False))
+    assert det.decision is not None and det.decision.rotors == pair
+    assert det.decision.mode == 'gap' and det.decision.onset < 0.52
+    assert latency(det, res) <= 0.2          # as the single rotor lost inside a dropout
+
+
+# -- operating envelope ---------------------------------------------------------------------------
+def fly_in_wind(vehicle, controller_config, wind_w, failed=(), duration=1.5, config=None):
+    """Hold position in a constant wind [m/s; world ENU]; return (detector, result)."""
+    kw = dict(failed_rotor=failed, failure_time=1.0, failure_decay='instant') if failed else {}
+    scenario = Scenario(name='wind', start=(0.0, 0.0, 50.0), noise=True, seed=2,
+                        detection='none', duration=duration, sim=dict(wind=list(wind_w)), **kw)
+    det = RotorFailureDetector(vehicle, config)
+    res = run_scenario(scenario, vehicle, controller=controller_for(
+        vehicle, controller_config, {}, False, 2), detector=Feed(det, esc=False))
+    assert res.error is None, res.error
+    return det, res
+
+
+def test_inside_the_envelope_wind_at_the_airspeed_limit_declares_nothing(vehicle,
+                                                                         controller_config):
+    det, _ = fly_in_wind(vehicle, controller_config, (30.0, 0.0, 0.0))
+    assert det.decision is None and det.imu_faults == 0 and det.envelope_refusals == 0
+    # and a loss in strong wind inside the envelope is still found
+    det, res = fly_in_wind(vehicle, controller_config, (20.0, 0.0, 0.0), failed=(4,),
+                           duration=1.1)
+    assert det.decision.rotors == (4,) and latency(det, res) <= LATENCY_GOAL
+    assert det.airspeed_estimate == pytest.approx(20.0, abs=5.0)
+
+
+def test_an_absurd_100_m_s_wind_declares_no_rotor(vehicle, controller_config):
+    with pytest.warns(DetectorInputWarning, match='implausible'):
+        det, _ = fly_in_wind(vehicle, controller_config, (100.0, 0.0, 0.0), duration=0.5)
+    assert det.decision is None and det.imu_fault == IMU_IMPLAUSIBLE
+    # with the IMU plausibility check off, the envelope check refuses the declaration
+    lax = DetectionConfig(specific_force_margin=1e3)
+    with pytest.warns(DetectorInputWarning, match='operating envelope'):
+        det, _ = fly_in_wind(vehicle, controller_config, (100.0, 0.0, 0.0), duration=0.5,
+                             config=lax)
+    assert det.decision is None and det.imu_faults == 0
+    assert det.envelope_refusals > 0 and det.airspeed_estimate > lax.airspeed_limit

@@ -40,7 +40,13 @@ the signature of a lost rotor (docs/detection.md has the derivation and the numb
   (``confirm_false_alarm``), but the IMU residual must still agree: telemetry alone never
   declares.
 
-Once declared the decision is latched until :meth:`RotorFailureDetector.reset`.
+The first decision is latched until :meth:`RotorFailureDetector.reset`; after it the full bank
+stops and a monitor tests only the single rotors still turning, with the lost ones removed from
+the model, so that a further loss grows the reported set. :class:`ImuHealth` marks a stuck or
+implausible IMU stream (``FaultStatus.imu_fault``): nothing is declared from it. A rotor lost
+inside an IMU dropout is found by comparing the absolute residual after the gap with the one
+before it. Outside the operating envelope (``airspeed_limit``, estimated from the drag in the
+specific-force residual) no declaration is made.
 
 Bad input (NaN/inf, wrong length, a sample not newer than the last) is rejected: the call
 returns False, :attr:`RotorFailureDetector.rejected` counts it by reason and a
@@ -65,6 +71,7 @@ SINGLE_HYPOTHESES = ((1,), (2,), (3,), (4,))
 PAIR_HYPOTHESES = ((1, 3), (2, 4))
 DECAY_MODES = ('instant', 'lag')
 LEVEL = 'level'
+GAP = 'gap'
 _EPS_T = 1e-9          # [s] time tolerance
 _NO_ROTORS = (0.0, 0.0, 0.0, 0.0)
 _TINY = 1e-12
@@ -110,6 +117,15 @@ class DetectionConfig:
     esc_relative_tolerance: float = 0.1             # [-]
     esc_samples: int = 2
     esc_timeout: float = 0.1                        # [s]
+    stuck_samples: int = 4                          # [samples] identical vectors -> stuck
+    noise_evidence: int = 32                        # [samples] changing before stuck arms
+    gyro_range: float = 139.6                       # [rad/s] full scale (8000 deg/s)
+    specific_force_margin: float = 15.0             # [m/s^2] beyond full thrust / mass
+    implausible_samples: int = 2                    # [samples] in a row -> implausible
+    gap_angular_model_error: tuple = (3.0, 3.0, 5.0)   # [rad/s^2]
+    gap_linear_model_error: tuple = (0.4, 0.4, 0.4)    # [m/s^2]
+    gap_test_span: float = 0.25                     # [s]
+    airspeed_limit: float = 30.0                    # [m/s]
 
     def __post_init__(self):
         _validate(self)
@@ -133,7 +149,8 @@ class DetectionConfig:
 
 
 _VECTOR3 = ('angular_model_error', 'linear_model_error', 'level_angular_model_error',
-            'level_linear_model_error')
+            'level_linear_model_error', 'gap_angular_model_error', 'gap_linear_model_error')
+_INTEGERS = ('esc_samples', 'stuck_samples', 'noise_evidence', 'implausible_samples')
 _PROBABILITIES = ('isolation_error', 'confirm_false_alarm', 'confirm_isolation_error',
                   'fit_probability')
 
@@ -142,10 +159,11 @@ def _validate(c):
     """Check a :class:`DetectionConfig` (raise DetectionConfigError naming key and value)."""
     f = Fields(c.as_dict(), 'detection', DetectionConfigError)
     for key in ('imu_rate', 'gyro_noise', 'accel_noise', 'esc_noise', 'false_alarm_rate',
-                'reference_window', 'max_gap', 'max_loss_fraction', 'esc_timeout'):
+                'reference_window', 'max_gap', 'max_loss_fraction', 'esc_timeout',
+                'gyro_range', 'gap_test_span', 'airspeed_limit'):
         f.real(key, positive=True)
     for key in ('fit_allowance', 'warmup', 'momentum_model_error', 'min_loss_fraction',
-                'esc_relative_tolerance'):
+                'esc_relative_tolerance', 'specific_force_margin'):
         f.real(key, nonnegative=True)
     for key in _PROBABILITIES + ('pair_prior',):
         p = f.real(key, positive=True)
@@ -184,6 +202,11 @@ def _validate(c):
         f.fail('decay_modes', f'expected a non-empty list of distinct entries of '
                               f'{", ".join(DECAY_MODES)}, got {modes!r}')
     f.integer('esc_samples', minimum=1)
+    f.integer('implausible_samples', minimum=1)
+    f.integer('stuck_samples', minimum=0)
+    f.integer('noise_evidence', minimum=1)
+    if c.stuck_samples == 1:
+        f.fail('stuck_samples', 'must be 0 (check off) or >= 2 (a sample repeated once), got 1')
 
 
 def detection_config_from_mapping(data, where='detection', base=None):
@@ -197,7 +220,7 @@ def detection_config_from_mapping(data, where='detection', base=None):
     """
     return replace_from_mapping(
         base or DetectionConfig(), data, where, DetectionConfigError, 'detection',
-        vectors=_VECTOR3, raw=('detect_pairs', 'esc_samples'),
+        vectors=_VECTOR3, raw=('detect_pairs',) + _INTEGERS,
         readers={'change_windows': _durations, 'level_windows': _durations,
                  'decay_modes': lambda f, key: (tuple(f.data[key])
                                                 if isinstance(f.data[key], (list, tuple))
@@ -377,6 +400,7 @@ class ShapeBank:
         channel = np.zeros((self.n_rows, p_max), dtype=int)
         chol = np.zeros((self.n_rows, p_max, p_max))
         chol_noise = np.zeros((self.n_rows, p_max, p_max))
+        chol_gap = np.zeros((self.n_rows, p_max, p_max))
         for r, (mode, _, _, fa, ca, fl, cl) in enumerate(rows):
             k = fa.shape[0]
             if mode == LEVEL:
@@ -392,19 +416,23 @@ class ShapeBank:
                 channel[r, sl] = axis
                 v = config.gyro_noise ** 2 * ca
                 chol_noise[r, sl, sl] = np.linalg.cholesky(np.linalg.inv(v))
-                v = v + np.diag(np.square(floors_ang[axis]))
-                chol[r, sl, sl] = np.linalg.cholesky(np.linalg.inv(v))
+                chol[r, sl, sl] = _inv_chol(v, floors_ang[axis])
                 q = 3 * k + axis
                 raw[r, q] = fl
                 channel[r, q] = 3 + axis
                 chol_noise[r, q, q] = 1.0 / (config.accel_noise * math.sqrt(cl))
-                chol[r, q, q] = 1.0 / math.sqrt(config.accel_noise ** 2 * cl
-                                                + floors_lin[axis] ** 2)
+                chol[r, q, q] = _inv_chol(config.accel_noise ** 2 * cl, floors_lin[axis])
+                if mode == LEVEL:   # across a dropout: two windows' noise + the gap floors
+                    chol_gap[r, sl, sl] = _inv_chol(2.0 * v, [config.gap_angular_model_error[
+                        axis]])
+                    chol_gap[r, q, q] = _inv_chol(2.0 * config.accel_noise ** 2 * cl,
+                                                  config.gap_linear_model_error[axis])
         if LEVEL in self.modes:            # the absolute residual is all model error: floors
             lv = np.array(self.modes) == LEVEL
             chol_noise[lv] = chol[lv]
         self.chol = chol
         self.chol_noise = chol_noise
+        self.chol_gap = chol_gap
         self.raw = raw.reshape(self.n_rows * p_max, size)
         self.white = np.einsum('rpq,rpb->rqb', chol, raw).reshape(self.n_rows * p_max, size)
         self.white_index = np.arange(self.n_rows * p_max) * 6 + channel.ravel()
@@ -439,27 +467,27 @@ class ShapeBank:
             per_mode.append(np.pad(sig, ((0, 0), (0, self.n_params - sig.shape[1]))))
         return np.stack(per_mode)[self.mode_index]
 
-    def glr(self, z, sig):
+    def glr(self, z, sig, rows=slice(None)):
         """Return the hypothesis tests of parameters ``z`` (rows, n_params), signatures ``sig``.
 
         Returns (g, A, fit, g_noise), each (rows, H): the GLR
         ``g = (s' V^-1 z)^2 / (s' V^-1 s)`` (0 unless ``A = s' V^-1 z / s' V^-1 s > 0``) and
         the chi^2 it leaves unexplained, in the floored metric, and the GLR in the sensor-noise
-        metric (for isolation).
+        metric (for isolation). ``rows`` selects the bank rows ``z`` and ``sig`` belong to.
         """
-        out = []
-        for chol in (self.chol, self.chol_noise):
-            w = np.einsum('rpq,rp->rq', chol, z)
-            sw = np.einsum('rpq,rhp->rhq', chol, sig)        # L' s
-            num = np.einsum('rq,rhq->rh', w, sw)
-            den = np.einsum('rhq,rhq->rh', sw, sw)
-            ok = den > _TINY
-            safe = np.where(ok, den, 1.0)
-            amp = np.where(ok, num / safe, 0.0)
-            g = np.where(ok & (amp > 0.0), num * num / safe, 0.0)
-            out.append((g, amp, np.einsum('rp,rp->r', w, w)[:, None] - g))
-        (g, amp, fit), (g_noise, _, _) = out
-        return g, amp, fit, g_noise
+        g, amp, fit = _glr_metric(self.chol[rows], z, sig)
+        return g, amp, fit, _glr_metric(self.chol_noise[rows], z, sig)[0]
+
+    def glr_gap(self, dz, sig, rows):
+        """Return (g, A, fit) of the change ``dz`` of level-row parameters across a dropout.
+
+        ``dz`` is the level rows' parameters after the dropout minus those before it, so its
+        covariance is twice one window's sensor noise plus the gap floors
+        (``gap_angular_model_error``, ``gap_linear_model_error``): what the unmodelled terms
+        (drag, accelerometer bias, the freestream terms of eq. (prop_f)) may change by over
+        ``gap_test_span``. One metric serves detection and isolation.
+        """
+        return _glr_metric(self.chol_gap[rows], dz, sig)
 
 
 class TemplateBank:
@@ -593,6 +621,31 @@ class TemplateBank:
         return g, amp, fit, dof, g_noise
 
 
+def _inv_chol(v, floors):
+    """Return the Cholesky factor of ``(v + diag(floors^2))^-1`` (a scalar or a matrix)."""
+    v = np.atleast_2d(v) + np.diag(np.square(np.atleast_1d(floors)))
+    out = np.linalg.cholesky(np.linalg.inv(v))
+    return out if out.size > 1 else float(out[0, 0])
+
+
+def _glr_metric(chol, z, sig):
+    """Return (g, A, fit) of parameters z (rows, P) against signatures sig (rows, H, P).
+
+    ``chol`` (rows, P, P) whitens each row's parameters (``V^-1 = L L'``);
+    ``g = (s' V^-1 z)^2 / (s' V^-1 s)`` for ``A = s' V^-1 z / s' V^-1 s > 0`` (else 0) and
+    ``fit = z' V^-1 z - g``.
+    """
+    w = np.einsum('rpq,rp->rq', chol, z)
+    sw = np.einsum('rpq,rhp->rhq', chol, sig)        # L' s
+    num = np.einsum('rq,rhq->rh', w, sw)
+    den = np.einsum('rhq,rhq->rh', sw, sw)
+    ok = den > _TINY
+    safe = np.where(ok, den, 1.0)
+    amp = np.where(ok, num / safe, 0.0)
+    g = np.where(ok & (amp > 0.0), num * num / safe, 0.0)
+    return g, amp, np.einsum('rp,rp->r', w, w)[:, None] - g
+
+
 def _ls_rows(x, n_fault):
     """Return (filters (n_fault, B), covariance (n_fault, n_fault)) of x's last columns."""
     xtx_inv = np.linalg.inv(x.T @ x)
@@ -617,14 +670,25 @@ class _MotorModel:
         self.w = None
         self.cmd = None
         self.pending = []
+        self.dead = ()            # 1-based rotors known to be lost: they follow no command
 
     def limit(self, cmd):
         """Return the command the motors would follow (clipped, NaN-free by the caller)."""
         out = []
-        for c, s in zip(cmd, self.spin):
+        for i, (c, s) in enumerate(zip(cmd, self.spin)):
             c = float(c) * s
-            out.append(0.0 if not c > 0.0 else s * min(c, self.wmax))
+            out.append(0.0 if not c > 0.0 or (i + 1) in self.dead else s * min(c, self.wmax))
         return out
+
+    def kill(self, rotors):
+        """Mark ``rotors`` (1-based) as lost: speed 0 from now on, whatever the command."""
+        self.dead = tuple(sorted(set(self.dead) | set(rotors)))
+        if self.t is None:
+            return
+        for k in rotors:
+            self.w[k - 1] = 0.0
+        self.cmd = self.limit(self.cmd)
+        self.pending = [(t, self.limit(c)) for t, c in self.pending]
 
     def command(self, t, cmd, w0=None):
         """Take a command valid from time ``t`` [s]; return False if it came late.
@@ -680,15 +744,111 @@ class _MotorModel:
         return out
 
 
+# -- IMU health ----------------------------------------------------------------------------------
+IMU_STUCK = 'stuck'
+IMU_IMPLAUSIBLE = 'implausible'
+
+
+class ImuHealth:
+    """Stuck and implausible IMU streams: the checks behind ``FaultStatus.imu_fault``.
+
+    * **Stuck**: the gyro (or the accelerometer) vector repeats bit for bit for
+      ``stuck_samples`` samples in a row although the stamps advance. A MEMS reading is the
+      true value plus white noise of std ``sigma`` quantised by the ADC: two independent
+      readings of one axis fall in the same quantum ``q`` with probability about
+      ``q / (2 sqrt(pi) sigma)``, 0.07 for a quantum as coarse as ``sigma / 4`` (the shipped
+      gyro's 0.11 rad/s noise against a 16-bit 2000 deg/s quantum of 1.1e-3 rad/s gives
+      0.003). A whole 3-axis vector repeats with 3.5e-4 and three repeats in a row (4 samples)
+      with 4e-11 per sample: 1.6e-4 per hour at 1 kHz, below the detector's 1e-3 /h budget.
+      A noise-free stream (a simulation with the noise off, resting exactly at its trim)
+      repeats legitimately, so the check arms only once ``noise_evidence`` samples in a row
+      have changed every vector.
+    * **Implausible**: ``implausible_samples`` samples in a row with a gyro axis at or beyond
+      ``gyro_range`` (saturated), or a specific force no thrust of the rotors can explain
+      (eq. (trans_motion): ``m a_sf = sum f_i a_i + f_drag``, every ``f_i`` in ``[0, f_max]``
+      along its tilted axis ``a_i``): ``|accel_b|`` beyond ``4 f_max / m`` plus
+      ``specific_force_margin`` (drag, vibration), or a body-z component below minus the
+      margin (the rotors only push along +z). A single such sample is skipped like a lost
+      one.
+
+    Parameters
+    ----------
+    config : DetectionConfig
+    accel_limit : float
+        Largest plausible ``|accel_b|`` [m/s^2].
+    """
+
+    def __init__(self, config, accel_limit):
+        self.config = config
+        self.accel_limit = accel_limit
+        self.reset()
+
+    def reset(self):
+        """Forget the stream (a ground test)."""
+        self._last = None
+        self._repeats = [0, 0]        # gyro, accel: samples equal to the one before
+        self._changing = 0
+        self.noisy = False            # the stream has shown its noise (stuck check armed)
+        self._bad = 0
+        self.bad_sample = False       # the latest sample is implausible (not used)
+        self.reason = ''
+
+    @property
+    def repeating(self):
+        """Return True if the latest sample repeats the one before (gyro or accel)."""
+        return max(self._repeats) > 0
+
+    def check(self, t, gyro, accel):
+        """Return '' (trusted), IMU_STUCK or IMU_IMPLAUSIBLE after the sample at ``t`` [s].
+
+        ``gyro`` [rad/s] and ``accel`` [m/s^2] are lists of 3 floats (body FLU), compared
+        bit for bit with the previous sample's.
+        :attr:`reason` then says why in words.
+        """
+        c = self.config
+        last = self._last
+        rep = self._repeats
+        if last is not None:
+            rep[0] = rep[0] + 1 if gyro == last[0] else 0
+            rep[1] = rep[1] + 1 if accel == last[1] else 0
+        self._last = (gyro, accel)
+        self._changing = 0 if rep[0] or rep[1] else self._changing + 1
+        if self._changing >= c.noise_evidence:
+            self.noisy = True
+        ax, ay, az = accel
+        norm = math.sqrt(ax * ax + ay * ay + az * az)
+        why = ''
+        if max(gyro) >= c.gyro_range or -min(gyro) >= c.gyro_range:
+            why = (f'gyro {[round(x, 2) for x in gyro]} rad/s at or beyond its range '
+                   f'{c.gyro_range:g} rad/s')
+        elif norm > self.accel_limit or az < -c.specific_force_margin:
+            why = (f'specific force {[round(x, 2) for x in accel]} m/s^2: no rotor thrust '
+                   f'explains it (|a| <= {self.accel_limit:.1f}, a_z >= '
+                   f'-{c.specific_force_margin:g} m/s^2)')
+        self._bad = self._bad + 1 if why else 0
+        self.bad_sample = bool(why)
+        if why and self._bad >= c.implausible_samples:
+            self.reason = f'implausible for {self._bad} samples at t = {t:.4f} s: {why}'
+            return IMU_IMPLAUSIBLE
+        n = max(rep) + 1
+        if c.stuck_samples and self.noisy and n >= c.stuck_samples:
+            which = 'gyro' if rep[0] >= rep[1] else 'accelerometer'
+            self.reason = (f'stuck: the {which} repeated the same values for {n} samples up to '
+                           f't = {t:.4f} s with advancing stamps')
+            return IMU_STUCK
+        return ''
+
+
 # -- the detector ---------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Decision:
     """A latched failure declaration.
 
     rotors : tuple of 1-based rotors; t : decision time [s]; onset : estimated failure time
-    (start of the deciding window) [s]; mode : the spin-down shape that fitted best
-    ('instant', 'lag' or 'level'); window : its length [s]; statistic : its GLR g; margin :
-    g minus the best other rotor set's g; loss_fraction : estimated A; confidence : posterior
+    (start of the deciding window; for 'gap' the last sample before the dropout) [s]; mode :
+    the spin-down shape that fitted best ('instant', 'lag', 'level' or 'gap'); window : its
+    length [s]; statistic : its GLR g; margin : g minus the best other rotor set's g;
+    loss_fraction : estimated A; confidence : posterior
     in [0, 1]; channel : 'imu' or 'imu+esc' (ESC flag lowered the threshold); esc_agrees :
     True/False when ESC telemetry flagged rotors at the decision (the same / others), None
     without telemetry or before it flags anything.
@@ -770,6 +930,10 @@ class RotorFailureDetector:
         self._ip_axes = tuple(tuple(vehicle.rotor_inertia_zz * float(c) for c in a)
                               for a in vehicle.thrust_axis_b)
         self._hist_len = self.templates.n_max + 1
+        full = self.model.rotors.wrench([s * vehicle.max_rotor_speed for s in vehicle.spin],
+                                        (0.0, 0.0, 0.0))[2]     # f_max per rotor [N]
+        self.health = ImuHealth(config, sum(full) / vehicle.mass + config.specific_force_margin)
+        self._drag_per_mass = tuple(k / vehicle.mass for k in vehicle.translational_drag[:2])
         self.reset()
 
     # -- state --------------------------------------------------------------------------------
@@ -797,7 +961,16 @@ class RotorFailureDetector:
         self._t_esc = None
         self._t_cmd = None
         self._w_measured = None
-        self.decision = None
+        self._active = np.arange(len(self.hypotheses))   # rotor sets still tested
+        self._gap = None               # (t before the dropout, level rows, their parameters)
+        self.health.reset()
+        self.decision = None           # the first (latched) decision
+        self.decisions = []            # every decision: the first, then further failures
+        self.imu_fault = ''            # FaultStatus.imu_fault: '' or IMU_STUCK/IMU_IMPLAUSIBLE
+        self.imu_fault_reason = ''     # why, in words ('' while trusted)
+        self.imu_faults = 0            # episodes of an untrusted IMU stream
+        self.envelope_refusals = 0     # decisions refused: estimated airspeed > airspeed_limit
+        self.airspeed_estimate = None  # [m/s] at the last decision attempt (drag residual)
         self.history = []              # with record=True: (t, g per set, g_noise per set)
         self.max_statistic = 0.0       # largest g (or its chi^2 bound) of the last sample
         self.peak_statistic = 0.0      # largest max_statistic since the reset
@@ -824,17 +997,29 @@ class RotorFailureDetector:
         """Return the rotors ESC telemetry currently flags as too slow (tuple, 1-based)."""
         return self._esc_flag
 
+    @property
+    def failed_rotors(self):
+        """Return every rotor declared lost so far (tuple, 1-based, sorted)."""
+        return tuple(sorted({k for d in self.decisions for k in d.rotors}))
+
     def status(self):
-        """Return the current :class:`FaultStatus` (confidence in the reported state)."""
+        """Return the current :class:`FaultStatus` (confidence in the reported state).
+
+        After a decision: every rotor lost so far, the least confidence of the decisions,
+        ``detected_at`` of the first and ``updated_at`` of the latest. Without one: 0 while
+        the tests are not armed (start, dropout, untrusted IMU), else P(no fault).
+        ``imu_fault`` is set while the IMU stream is not trusted (:class:`ImuHealth`).
+        """
         t = self._t_imu if self._t_imu is not None else 0.0
-        d = self.decision
-        if d is not None:
-            return FaultStatus(t, d.rotors, d.confidence, d.t)
+        if self.decisions:
+            return FaultStatus(t, self.failed_rotors, min(d.confidence for d in self.decisions),
+                               self.decision.t, self.decisions[-1].t, self.imu_fault)
         if not self.armed:
-            return FaultStatus(t, (), 0.0, None)
+            return FaultStatus(t, (), 0.0, None, None, self.imu_fault)
         # P(no fault) with prior odds that put the detection threshold at 50 %
         x = 0.5 * (self.max_statistic - self.thresholds.detect)
-        return FaultStatus(t, (), 1.0 / (1.0 + math.exp(min(50.0, x))), None)
+        return FaultStatus(t, (), 1.0 / (1.0 + math.exp(min(50.0, x))), None, None,
+                           self.imu_fault)
 
     def signatures_at(self, omega_b, rotor_speeds):
         """Return each hypothesis's loss signature at a state (docs/detection.md table).
@@ -905,8 +1090,6 @@ class RotorFailureDetector:
         self._esc_seen = True
         if self._motor.t is None:
             self._w_measured = speeds          # starts the motor model at the first command
-        if self.decision is not None:
-            return True
         pred = self._motor.speeds_at(t) if self._motor.t is not None and t >= self._motor.t \
             else (list(self._motor.w) if self._motor.w is not None else None)
         if pred is None:
@@ -916,6 +1099,9 @@ class RotorFailureDetector:
         flagged = []
         for i in range(4):
             s = self._motor.spin[i]
+            if (i + 1) in self._motor.dead:          # declared lost: nothing left to flag
+                self._esc_count[i] = 0
+                continue
             deficit = s * (pred[i] - speeds[i])        # > 0: slower than predicted
             if deficit > max(floor, c.esc_relative_tolerance * abs(pred[i])):
                 self._esc_count[i] += 1
@@ -953,8 +1139,14 @@ class RotorFailureDetector:
             return self._reject('out_of_order', f'IMU sample at t = {t!r} s is not newer than '
                                                 f'the last one ({self._t_imu!r} s)')
         self.samples += 1
-        prev_t = self._t_imu
         self._t_imu = t
+        code = self.health.check(t, gyro, accel)
+        if code:
+            self._distrust_imu(t, code)
+            return True
+        if self.health.bad_sample:             # one implausible sample: treated as lost
+            return True
+        prev_t = self._prev[0] if self._prev is not None else None
         motor = self._motor
         if motor.t is None:                    # no command yet: nothing to predict
             self._prev = None
@@ -974,12 +1166,14 @@ class RotorFailureDetector:
             e[2] -= row[8]
         periods = (t - prev_t) / self.config.period if prev_t is not None else math.inf
         if self._prev is None or periods > self.config.max_gap:
+            self._gap = None
             if self._prev is not None:
                 self.gaps += 1
                 warnings.warn(DetectorInputWarning(
                     f'IMU dropout: {t - prev_t:.4f} s without samples before t = {t:.4f} s; '
                     f'residual windows restarted, tests re-arm after {self.config.warmup} s'),
                     stacklevel=2)
+                self._gap = self._gap_reference(prev_t)
             self._restart(t)
         else:
             dw = [a - c for a, c in zip(motor.w, w_old)]
@@ -1005,11 +1199,42 @@ class RotorFailureDetector:
         self._last_e = e
         self._contrib = contrib
         self._prev = (t, gyro, b, list(motor.w))
-        if self.decision is None and self.armed:
+        if self.imu_fault and self.armed:      # a warm-up of trusted samples since the fault
+            self.imu_fault = self.imu_fault_reason = ''
+        # a sample repeating the last one of a noisy stream may be the start of a freeze:
+        # no decision from it
+        held = self.health.noisy and self.health.repeating
+        if self._active.size and not held and (self.armed or self._gap is not None):
             self._evaluate(t)
         return True
 
     # -- internals ----------------------------------------------------------------------------
+    def _distrust_imu(self, t, code):
+        """Stop using the IMU stream (stuck or implausible) until a warm-up of trusted data."""
+        if self.imu_fault != code:
+            self.imu_faults += 1
+            warnings.warn(DetectorInputWarning(
+                f'IMU not trusted ({code}): {self.health.reason}; no rotor is declared from it '
+                f'until {self.config.warmup} s of trusted samples'), stacklevel=3)
+        self.imu_fault = code
+        self.imu_fault_reason = self.health.reason
+        self._prev = None                      # the windows restart with trusted data
+        self._gap = None
+        self._armed_at = t + self.config.warmup
+
+    def _gap_reference(self, t_before):
+        """Return what the across-dropout test compares with, or None.
+
+        (``t_before`` [s], the level rows ready before the dropout, their parameters: the
+        slope of ``D`` and the mean of ``e`` over the newest samples before it).
+        """
+        bank = self.bank
+        ready = self._level_rows & (bank.required <= self._fill)
+        if not ready.any():
+            return None
+        p = self._pos
+        return t_before, ready, bank.parameters(self._buf[p:p + bank.size])
+
     def _restart(self, t):
         """Empty the residual windows (start, dropout) and re-arm after the warm-up."""
         self._fill = 0
@@ -1067,48 +1292,44 @@ class RotorFailureDetector:
         return out
 
     def _evaluate(self, t):
-        """Run every ready test window; latch a decision if one passes."""
+        """Run every ready test of the open rotor sets; record a decision if one passes."""
         bank, th, c = self.bank, self.thresholds, self.config
+        act = self._active
         p = self._pos
         buf = self._buf[p:p + bank.size]
-        _, chi = bank.whitened(buf)
-        full = self._fill >= bank.size
-        if not full:
-            chi = np.where(bank.required <= self._fill, chi, 0.0)
         esc_h = self._esc_hypothesis()
-        floor = th.confirm if esc_h is not None else th.detect
-        top = float(chi.max())
-        if top < 0.5 * floor and self.screen:   # nothing near a decision: skip the tests
-            self.max_statistic = top
-            self.peak_statistic = max(self.peak_statistic, top)
-            return
+        esc_col = int(np.flatnonzero(act == esc_h)[0]) if esc_h in act else None
+        floor = th.confirm if esc_col is not None else th.detect
+        full = self._fill >= bank.size
+        run_bank = self.armed
+        if run_bank and self.screen:
+            _, chi = bank.whitened(buf)
+            if not full:
+                chi = np.where(bank.required <= self._fill, chi, 0.0)
+            top = float(chi.max())
+            if top < 0.5 * floor:                 # nothing near a decision: skip the tests
+                self.max_statistic = top
+                self.peak_statistic = max(self.peak_statistic, top)
+                run_bank = False
+                if self._gap is None:
+                    return
         n = self._hist_len
         hist = self._hist[self._hpos:self._hpos + n]
+        hyp = self._hmat[act]
         cur = hist[-1]                                           # (4, 12) now
-        hyp = self._hmat
-        # level rows: fixed shapes, signature = minus the current contribution
+        # level signature: minus the open sets' current contribution
         lift, lin = -(hyp @ cur[:, 3:6]), -(hyp @ cur[:, 6:9])
-        g_l, a_l, f_l, _ = bank.glr(bank.parameters(buf), bank.signatures(lift, 0 * lift, lin))
-        lv = self._level_rows & (bank.required <= self._fill)
-        g_l, a_l, f_l = g_l[lv], a_l[lv], f_l[lv]
-        parts = [(g_l, a_l, f_l <= self._fit_level + c.fit_allowance * g_l, g_l,
-                  [(LEVEL, int(m)) for m in bank.windows[lv]])]
-        if full:
-            tb = self.templates
-            g, amp, fit, dof, g_noise = tb.glr(buf, tb.templates(hist, hyp))
-            shape = (-1, len(self.hypotheses))
-            g, amp, fit, dof, g_noise = (x.reshape(shape) for x in (g, amp, fit, dof, g_noise))
-            fit_ok = fit <= self._fit_dof[np.minimum(dof, len(self._fit_dof) - 1)] \
-                + c.fit_allowance * g
-            parts.append((g, amp, fit_ok, g_noise,
-                          [(m, int(nw)) for m in tb.modes for nw in tb.windows]))
+        parts = self._gap_tests(t, buf, lift, lin)
+        if run_bank:
+            parts += self._bank_tests(buf, hist, hyp, lift, lin, full)
+        parts = [x for x in parts if x[4]]
+        if not parts:
+            return
         g = np.concatenate([x[0] for x in parts])
         amp = np.concatenate([x[1] for x in parts])
         fit_ok = np.concatenate([x[2] for x in parts])
         g_iso = np.concatenate([x[3] for x in parts])
         rows = [r for x in parts for r in x[4]]
-        if not rows:
-            return
         self.max_statistic = float(g.max())
         self.peak_statistic = max(self.peak_statistic, self.max_statistic)
         if self.record:
@@ -1120,30 +1341,124 @@ class RotorFailureDetector:
         best_any = g_iso.max(axis=0)      # best evidence per rotor set, any window and mode
         # rivals of h: every other rotor set except those containing h (Occam: a pair must
         # earn its second rotor with its own lead over the single one)
-        rival = np.where(self._rivals, best_any[None, :], -np.inf).max(axis=1)   # (H,)
+        rivals = self._rivals[np.ix_(act, act)]
+        rival = np.where(rivals, best_any[None, :], -np.inf).max(axis=1)   # (H,)
         margin = g_iso - rival[None, :]
         imu = plausible & (g >= th.detect) & (margin >= th.isolation)
         confirmed = np.zeros_like(imu)
-        if esc_h is not None:
-            confirmed[:, esc_h] = plausible[:, esc_h] & (margin[:, esc_h] >= th.confirm_isolation)
+        if esc_col is not None:
+            confirmed[:, esc_col] = plausible[:, esc_col] \
+                & (margin[:, esc_col] >= th.confirm_isolation)
         passing = imu | confirmed
-        if not passing.any():
+        if not passing.any() or not self._inside_envelope(t, buf):
             return
         r, h = np.unravel_index(np.argmax(np.where(passing, g_iso, -1.0)), g.shape)
         channel = 'imu' if imu[r, h] else 'imu+esc'
         lead = np.clip(g_iso[r, h] - best_any, 0.0, 1400.0)
-        odds = float(np.sum(np.exp(-0.5 * lead) * self._prior_odds[h]))
+        odds = float(np.sum(np.exp(-0.5 * lead) * self._prior_odds[act[h], act]))
         odds += math.exp(-0.5 * min(g[r, h], 1400.0))
         esc_agrees = None                 # no telemetry, or it flags nothing (yet)
+        rotors = self.hypotheses[act[h]]
         if self._esc_seen and self._esc_flag:
-            esc_agrees = self._esc_flag == self.hypotheses[h]
+            esc_agrees = self._esc_flag == rotors
             odds *= c.confirm_isolation_error if esc_agrees else 1.0 / c.confirm_isolation_error
         mode, window = rows[r]
-        self.decision = Decision(
-            rotors=self.hypotheses[h], t=t, onset=t - window * c.period, mode=mode,
-            window=window * c.period, statistic=float(g[r, h]), margin=float(margin[r, h]),
+        onset = self._gap[0] if mode == GAP else t - window * c.period
+        self._declare(Decision(
+            rotors=rotors, t=t, onset=onset, mode=mode, window=window * c.period,
+            statistic=float(g[r, h]), margin=float(margin[r, h]),
             loss_fraction=float(amp[r, h]), confidence=1.0 / (1.0 + odds), channel=channel,
-            esc_agrees=esc_agrees)
+            esc_agrees=esc_agrees))
+
+    def _bank_tests(self, buf, hist, hyp, lift, lin, full):
+        """Return the level and (full buffer) template test parts of the rotor sets ``hyp``.
+
+        Each part is (g, A, fit passes, g for isolation, row labels (mode, window)), the
+        arrays (rows, H).
+        """
+        bank, c = self.bank, self.config
+        g_l, a_l, f_l, _ = bank.glr(bank.parameters(buf), bank.signatures(lift, 0 * lift, lin))
+        lv = self._level_rows & (bank.required <= self._fill)
+        g_l, a_l, f_l = g_l[lv], a_l[lv], f_l[lv]
+        parts = [(g_l, a_l, f_l <= self._fit_level + c.fit_allowance * g_l, g_l,
+                  [(LEVEL, int(m)) for m in bank.windows[lv]])]
+        if full:
+            tb = self.templates
+            g, amp, fit, dof, g_noise = tb.glr(buf, tb.templates(hist, hyp))
+            shape = (-1, hyp.shape[0])
+            g, amp, fit, dof, g_noise = (x.reshape(shape) for x in (g, amp, fit, dof, g_noise))
+            fit_ok = fit <= self._fit_dof[np.minimum(dof, len(self._fit_dof) - 1)] \
+                + c.fit_allowance * g
+            parts.append((g, amp, fit_ok, g_noise,
+                          [(m, int(nw)) for m in tb.modes for nw in tb.windows]))
+        return parts
+
+    def _gap_tests(self, t, buf, lift, lin):
+        """Return the across-dropout test part ([] unless a dropout ended recently).
+
+        The level rows' parameters now minus those just before the dropout, against the level
+        signature of each open rotor set (:meth:`ShapeBank.glr_gap`): a loss inside the
+        dropout left no change in the re-armed windows, but it did change the absolute
+        residual across the gap, by more than the slowly varying model error can.
+        """
+        if self._gap is None:
+            return []
+        t0, ready0, z0 = self._gap
+        if t - t0 > self.config.gap_test_span:
+            self._gap = None
+            return []
+        bank = self.bank
+        ready = ready0 & (bank.required <= self._fill)
+        if not ready.any():
+            return []
+        dz = (bank.parameters(buf) - z0)[ready]
+        sig = bank.signatures(lift, 0 * lift, lin)[ready]
+        g, amp, fit = bank.glr_gap(dz, sig, ready)
+        fit_ok = fit <= self._fit_level + self.config.fit_allowance * g
+        return [(g, amp, fit_ok, g, [(GAP, int(m)) for m in bank.windows[ready]])]
+
+    def _inside_envelope(self, t, buf):
+        """Return False (and count, warn once) if the airspeed is outside the model's range.
+
+        The detector's model has no airspeed: the freestream thrust and moment of eqs.
+        (prop_f), (prop_tau) grow with its square. The drag of eq. (trans_motion),
+        ``f_d = -K_D v_air``, is what the lateral specific-force residual holds, so
+        ``|v_air,xy| ~ |e_xy| m / K_D`` over the buffer's older part (before the change
+        windows: the rotor loss itself adds ~1 m/s^2 per rotor laterally).
+        """
+        valid = buf[self.bank.size - min(self._fill, self.bank.size):]
+        older = valid[:max(1, len(valid) - self.templates.n_max)]
+        parts = [older[:, 3 + k].mean() / kd for k, kd in enumerate(self._drag_per_mass)
+                 if kd > 0.0]
+        speed = math.sqrt(sum(x * x for x in parts))
+        self.airspeed_estimate = speed
+        if speed <= self.config.airspeed_limit:
+            return True
+        if not self.envelope_refusals:
+            warnings.warn(DetectorInputWarning(
+                f'outside the operating envelope at t = {t:.4f} s: estimated airspeed '
+                f'{speed:.1f} m/s > airspeed_limit {self.config.airspeed_limit:g} m/s; '
+                f'no rotor declared'), stacklevel=4)
+        self.envelope_refusals += 1
+        return False
+
+    def _declare(self, decision):
+        """Record a decision; the monitor then tests the rotors still turning.
+
+        The lost rotors follow no command in the motor model from now on, the windows restart
+        (they hold the failure and the pre-failure model) and only single rotors not yet lost
+        stay open: a cheap monitor (3 of 6 rotor sets, or 2 after a pair) instead of the
+        full bank.
+        """
+        self.decisions.append(decision)
+        if self.decision is None:
+            self.decision = decision
+        self._motor.kill(decision.rotors)
+        dead = set(self.failed_rotors)
+        self._active = np.array([i for i, h in enumerate(self.hypotheses)
+                                 if len(h) == 1 and h[0] not in dead], dtype=int)
+        self._prev = None
+        self._gap = None
 
     def _esc_hypothesis(self):
         """Return the index of the hypothesis ESC telemetry names, or None."""
