@@ -5,6 +5,9 @@ import os
 from setuptools import find_packages, setup
 
 PACKAGE = 'quad_emergency'
+#: The node executables (quad_emergency/ros/nodes/<name>.py), as ``ros2 run`` finds them.
+NODES = ('simulator', 'fault_detector', 'trim_controller', 'landing_spot_selector',
+         'rrt_planner', 'emergency_guidance')
 
 
 def _tree(src):
@@ -42,6 +45,6 @@ setup(
     entry_points={
         'console_scripts': [
             'quad-emergency = quad_emergency.cli:main',
-        ],
+        ] + [f'{node} = quad_emergency.ros.nodes.{node}:main' for node in NODES],
     },
 )

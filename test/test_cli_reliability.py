@@ -182,8 +182,8 @@ def test_diverged_run_and_finite_summary(vehicle):
     res = run_scenario(Scenario(duration=0.05, controller='open_loop'), vehicle)
     res.error = 'SimulationDiverged: state not finite'
     res.log[-1, 1] = math.inf
-    ctx = dict(sim=type('S', (), {'energy': 2.6e69 * math.inf})(), wall=0.1, t_inj=None,
-               max_loss=0.0, peak_tilt=math.nan, collision=None)
+    ctx = dict(energy=2.6e69 * math.inf, wall=0.1, t_inj=None, max_loss=0.0,
+               peak_tilt=math.nan, collision=None)
     assert _outcome(res, ctx) == 'diverged'
     summary = build_summary(res, ctx)
     assert summary['outcome'] == 'diverged' and summary['energy_used'] is None

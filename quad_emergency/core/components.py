@@ -29,12 +29,13 @@ from .signals import (ERROR, OK, ComponentStatus, FaultStatus, LandingSpotSample
                       RotorSpeeds, Setpoint, TouchdownSample, TrimStatus)
 from .topics import (BATTERY, CONTROLLER, DETECTOR, FAULT, GUIDANCE, GVD, IMU, LANDING_SPOT,
                      OBSTACLES, ODOM, PATH, PLAN_REQUEST, PLANNER, ROTOR_COMMAND, ROTOR_SPEEDS,
-                     SELECTOR, SETPOINT, SIMULATOR, STATUS, TOUCHDOWN, TRIM, TRUTH)
+                     SELECTOR, SETPOINT, SIMULATOR, STATUS, TOUCHDOWN, TRIM, TRUTH,
+                     TRUTH_ROTORS)
 
 _EPS_T = 1e-9       # [s] tolerance when comparing stamps with ticks
 
 
-class _Every:
+class Every:
     """A tick every ``period`` [s] of sample time (``None``: every call)."""
 
     def __init__(self, period):
@@ -62,20 +63,21 @@ class SimulatorComponent(Component):
     battery_period : float
         [s] between battery samples.
     truth_period : float or None
-        [s] between noise-free state samples on ``/sim/truth`` (None: every step).
+        [s] between noise-free state samples on ``/sim/truth`` and the true rotor speeds on
+        ``/sim/rotor_speeds`` (None: every step).
     """
 
     name = SIMULATOR
     inputs = (ROTOR_COMMAND,)
-    outputs = (IMU, ODOM, ROTOR_SPEEDS, BATTERY, TRUTH, TOUCHDOWN)
+    outputs = (IMU, ODOM, ROTOR_SPEEDS, BATTERY, TRUTH, TRUTH_ROTORS, TOUCHDOWN)
 
     def __init__(self, sim, odometry_period=None, battery_period=0.1, truth_period=None):
         self.sim = sim
         self.command = tuple(sim.rotor_speeds)      # hold the initial speeds until told
         self.command_t = None
-        self._odom = _Every(odometry_period)
-        self._battery = _Every(battery_period)
-        self._truth = _Every(truth_period)
+        self._odom = Every(odometry_period)
+        self._battery = Every(battery_period)
+        self._truth = Every(truth_period)
         self._seen = {}
         self._touchdown_sent = False
 
@@ -104,6 +106,10 @@ class SimulatorComponent(Component):
         self.sim.step(self.command)
         return self._samples()
 
+    def resend(self):
+        """Return the latest odometry again (a lost best-effort sample, re-sent by a node)."""
+        return [(ODOM, self.sim.odometry())]
+
     def _new(self, key, stamp):
         if self._seen.get(key) == stamp:
             return False
@@ -123,6 +129,7 @@ class SimulatorComponent(Component):
         if self._battery.due(t):
             out.append((BATTERY, sim.battery))
         if self._truth.due(t):
+            out.append((TRUTH_ROTORS, RotorSpeeds(t, np.array(sim.rotor_speeds))))
             out.append((TRUTH, sim.truth()))
         if sim.touchdown is not None and not self._touchdown_sent:
             self._touchdown_sent = True
@@ -141,37 +148,66 @@ class DetectorComponent(Component):
     """IMU, ESC telemetry and rotor commands in; the latched fault status out.
 
     Publishes on every change of the failed rotors or of the IMU trust and, as a heartbeat,
-    every ``heartbeat`` seconds of sample time. With ``declare=False`` it only observes (the
-    detector's record stays readable; nothing is published).
+    every ``heartbeat`` seconds of sample time (its stamp says how far the detector has got:
+    a lockstep simulator node paces itself on it so that no IMU sample is dropped). With
+    ``declare=False`` it only observes (the detector's record stays readable; nothing is
+    published).
     """
 
     name = DETECTOR
     inputs = (IMU, ROTOR_SPEEDS, ROTOR_COMMAND)
     outputs = (FAULT,)
 
-    def __init__(self, detector, declare=True, heartbeat=1.0):
+    def __init__(self, detector, declare=True, heartbeat=0.01, command_period=0.002,
+                 max_wait=0.02):
         self.detector = detector
         self.declare = bool(declare)
-        self._beat = _Every(heartbeat)
+        self._beat = Every(heartbeat)
+        self.command_period = float(command_period)
+        self.max_wait = float(max_wait)
         self.published = None
+        self.command_t = None
+        self.waiting = []                  # (topic, sample) held for their command
 
     def handle(self, topic_name, sample, t):
-        """Feed the detector; return the status when it changed or the heartbeat is due.
+        """Feed the detector in time order; return the status when it changed (or beats).
 
-        The status is looked at after each IMU and each telemetry sample, so a decision
-        that telemetry completes is published at that sample's time.
+        The detector's motor model needs the command in force before the sensor samples
+        it shaped. Over DDS a command (from the controller) and the samples that follow it
+        (from the vehicle) arrive on different topics in any order, so a sample newer than
+        the latest command's period waits, up to ``max_wait`` [s] of sample time, for that
+        command (in process the order is already right and nothing waits). The status is
+        looked at after each IMU and each telemetry sample.
         """
         det = self.detector
         if topic_name == ROTOR_COMMAND:
             det.update_command(sample)
-            return []
-        if topic_name == ROTOR_SPEEDS:
-            det.update_telemetry(sample)
-        else:
-            det.update_imu(sample)
+            self.command_t = sample.t if self.command_t is None else max(self.command_t,
+                                                                         sample.t)
+            return self._release(None)
+        self.waiting.append((topic_name, sample))
+        return self._release(sample.t)
+
+    def _release(self, newest):
+        out = []
+        covered = -math.inf if self.command_t is None else self.command_t + self.command_period
+        while self.waiting:
+            topic_name, sample = self.waiting[0]
+            if sample.t > covered + _EPS_T and newest is not None and \
+                    newest - sample.t < self.max_wait - _EPS_T and self.command_t is not None:
+                break
+            self.waiting.pop(0)
+            if topic_name == ROTOR_SPEEDS:
+                self.detector.update_telemetry(sample)
+            else:
+                self.detector.update_imu(sample)
+            out += self._status()
+        return out
+
+    def _status(self):
         if not self.declare:
             return []
-        status = det.status()
+        status = self.detector.status()
         if not _same_fault(status, self.published) or self._beat.due(status.t):
             self.published = status
             return [(FAULT, status)]
@@ -205,7 +241,9 @@ class ControllerComponent(Component):
     The control law runs on odometry whose stamp reaches the next control tick (every
     ``controller.period``) and at once on a new declaration. Between setpoints the controller
     flies ``pos_w + vel_w (t - t_setpoint)``; before the first one it holds the first
-    odometry position. A declaration switches ``controller`` to the fault-tolerant law and
+    odometry position. A declaration for which no law exists (two adjacent rotors) is
+    recorded in :attr:`refused` and the law in use keeps flying. A declaration switches
+    ``controller`` to the fault-tolerant law and
     publishes the relaxed hover it flies (:func:`~quad_emergency.core.trim.solve_relaxed_hover`
     with the controller's own rho), which the selector (power) and the guidance (spin rate)
     use.
@@ -238,6 +276,7 @@ class ControllerComponent(Component):
         self.declared = ()
         self.declared_at = None
         self.trim = None
+        self.refused = []                  # (t, rotors, why) of declarations without a law
 
     def handle(self, topic_name, sample, t):
         """Store setpoints; run the law on due odometry; switch laws on a declaration."""
@@ -254,7 +293,12 @@ class ControllerComponent(Component):
             return []
         at = sample.updated_at if sample.updated_at is not None else sample.detected_at
         at = sample.t if at is None else at
-        self.controller.declare_failure(rotors, at)
+        from .control import ControlDesignError
+        try:
+            self.controller.declare_failure(rotors, at)
+        except ControlDesignError as exc:       # e.g. two adjacent rotors: no law exists
+            self.refused.append((at, rotors, str(exc)))
+            return []                           # keep flying the law in use
         self.declared, self.declared_at = rotors, at
         out = []
         if self.trim_rho is not None:
@@ -438,7 +482,7 @@ class ScenarioSetpointComponent(Component):
 
     def __init__(self, scenario, period=0.01):
         self.scenario = scenario
-        self._tick = _Every(period)
+        self._tick = Every(period)
         self.frozen_at = None
         self.last_t = None
 

@@ -1,8 +1,9 @@
 """Score a flight from its topics: the trajectory log and the summary of ``summary.json``.
 
 :class:`FlightRecorder` is a listening component: it hears the simulator's noise-free state
-(``/sim/truth``), the setpoints, the fault status, the battery and the touchdown, and keeps
-what the summary (:data:`~quad_emergency.core.scenario.SUMMARY_FIELDS`) is computed from. The
+(``/sim/truth``, and ``/sim/rotor_speeds`` published just before it), the setpoints, the
+fault status, the battery and the touchdown, and keeps what the summary
+(:data:`~quad_emergency.core.scenario.SUMMARY_FIELDS`) is computed from. The
 in-process runner adds it to the bus; the ROS launcher feeds it from a probe node, so both
 score a flight the same way. With truth on every simulator step (in process) the extrema are
 exact; over DDS they are taken on the truth samples published (100 Hz by default).
@@ -13,7 +14,7 @@ import math
 import numpy as np
 
 from .graph import Component
-from .topics import BATTERY, FAULT, ROTOR_SPEEDS, SETPOINT, TOUCHDOWN, TRUTH
+from .topics import BATTERY, FAULT, SETPOINT, TOUCHDOWN, TRUTH, TRUTH_ROTORS
 
 _EPS_T = 1e-9
 
@@ -37,7 +38,7 @@ class FlightRecorder(Component):
     """
 
     name = 'recorder'
-    inputs = (TRUTH, SETPOINT, FAULT, TOUCHDOWN, BATTERY, ROTOR_SPEEDS)
+    inputs = (TRUTH, TRUTH_ROTORS, SETPOINT, FAULT, TOUCHDOWN, BATTERY)
     outputs = ()
 
     def __init__(self, failure_rotors, failure_time, n_bar_b, log_rate, obstacle_map=None):
@@ -81,7 +82,7 @@ class FlightRecorder(Component):
             self._truth(sample)
         elif topic_name == SETPOINT:
             self.setpoint = sample
-        elif topic_name == ROTOR_SPEEDS:
+        elif topic_name == TRUTH_ROTORS:
             self.speeds = tuple(float(w) for w in sample.speeds)
         elif topic_name == BATTERY:
             self.first_battery = self.first_battery or sample

@@ -62,19 +62,20 @@ STATE = '/emergency/state'
 GVD = '/emergency/gvd'
 OBSTACLES = '/map/obstacles'
 TRUTH = '/sim/truth'
+TRUTH_ROTORS = '/sim/rotor_speeds'
 TOUCHDOWN = '/sim/touchdown'
 
 TOPICS = (
     Topic(CLOCK, '', 'rosgraph_msgs/Clock', SENSOR, 1, 'every control period', '',
           SIMULATOR, (DETECTOR, CONTROLLER, SELECTOR, PLANNER, GUIDANCE),
           'simulated time; every other node runs with use_sim_time'),
-    Topic(IMU, 'ImuSample', 'sensor_msgs/Imu', SENSOR, 10, '1 kHz', 'base_link',
+    Topic(IMU, 'ImuSample', 'sensor_msgs/Imu', SENSOR, 50, '1 kHz', 'base_link',
           SIMULATOR, (DETECTOR,),
           'gyro [rad/s] and specific force [m/s^2] (REP-145: +g at rest), body FLU'),
     Topic(ODOM, 'OdometrySample', 'nav_msgs/Odometry', SENSOR, 5, '500 Hz', 'map',
           SIMULATOR, (CONTROLLER, GUIDANCE),
           'state estimate: pose map -> base_link (ENU), twist in base_link (REP-105)'),
-    Topic(ROTOR_SPEEDS, 'RotorSpeeds', 'sensor_msgs/JointState', SENSOR, 10, '1 kHz', '',
+    Topic(ROTOR_SPEEDS, 'RotorSpeeds', 'sensor_msgs/JointState', SENSOR, 50, '1 kHz', '',
           SIMULATOR, (DETECTOR,),
           'ESC telemetry: rotor_1..rotor_4, signed velocity [rad/s] about body z'),
     Topic(ROTOR_COMMAND, 'RotorSpeeds', 'sensor_msgs/JointState', COMMAND, 10, '500 Hz',
@@ -111,6 +112,8 @@ TOPICS = (
           SELECTOR, (), 'the cuboid obstacles of the map'),
     Topic(TRUTH, 'OdometrySample', 'nav_msgs/Odometry', SENSOR, 10, '100 Hz', 'map',
           SIMULATOR, (), 'simulator only: noise-free state, for recording and scoring'),
+    Topic(TRUTH_ROTORS, 'RotorSpeeds', 'sensor_msgs/JointState', SENSOR, 10, '100 Hz', '',
+          SIMULATOR, (), 'simulator only: true rotor speeds [rad/s], with /sim/truth'),
     Topic(TOUCHDOWN, 'TouchdownSample', 'nav_msgs/Odometry', LATCHED, 1, 'once', 'map',
           SIMULATOR, (), 'simulator only: position and world velocity at first contact'),
 )

@@ -671,7 +671,7 @@ def _converters():
     for name in (T.ODOM, T.TRUTH):
         table[name] = Converter(Odometry, lambda s, f, t: odometry_to_msg(s, f),
                                 lambda m, f, t, n=name: odometry_from_msg(m, f, topic=n))
-    for name in (T.ROTOR_SPEEDS, T.ROTOR_COMMAND):
+    for name in (T.ROTOR_SPEEDS, T.ROTOR_COMMAND, T.TRUTH_ROTORS):
         table[name] = Converter(JointState, lambda s, f, t: rotor_speeds_to_msg(s),
                                 lambda m, f, t, n=name: rotor_speeds_from_msg(m, topic=n))
     return table

@@ -59,6 +59,7 @@ class Probe:
         self.executor.add_node(self.node)
         self._received = {}
         self._subscriptions = {}
+        self._callbacks = {}
         self._publishers = {}
         self._changed = threading.Condition()
         self._thread = threading.Thread(target=self._spin, daemon=True, name=f'{name}-spin')
@@ -70,14 +71,19 @@ class Probe:
         except ExternalShutdownException:
             pass
 
-    def subscribe(self, topic, msg_type=None, qos=None):
-        """Record ``topic`` (contract type and QoS unless given; required for other topics)."""
+    def subscribe(self, topic, msg_type=None, qos=None, callback=None):
+        """Record ``topic`` (contract type and QoS unless given; required for other topics).
+
+        ``callback(topic, sample, wall_time)`` is called on the probe's executor thread for
+        every message of a contract topic that converts (e.g. to feed a recorder).
+        """
         if topic in self._received:
             return
         contract = msg_type is None
         msg_type = convert.converter(topic).msg_type if contract else msg_type
         qos = qos or (profile(topic) if contract else QoSProfile(depth=10))
         self._received[topic] = []
+        self._callbacks[topic] = callback
         self._subscriptions[topic] = self.node.create_subscription(
             msg_type, topic, lambda msg: self._record(topic, msg, contract), qos)
 
@@ -89,6 +95,9 @@ class Probe:
                 sample = convert.from_msg(topic, msg, self.frames, now)
             except (convert.MessageError, NotImplementedError) as exc:
                 error = exc
+        callback = self._callbacks.get(topic)
+        if callback is not None and sample is not None:
+            callback(topic, sample, now)
         with self._changed:
             self._received[topic].append(_Received(msg, now, sample, error))
             self._changed.notify_all()

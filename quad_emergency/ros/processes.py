@@ -9,6 +9,7 @@ group, so no child outlives the group.
 """
 
 import collections
+import json
 import os
 import signal
 import subprocess
@@ -39,7 +40,9 @@ def _yaml_value(value):
         return 'true' if value else 'false'
     if isinstance(value, (list, tuple)):
         return '[' + ','.join(_yaml_value(v) for v in value) + ']'
-    return str(value)
+    if isinstance(value, str):
+        return json.dumps(value)           # quoted: '' and '4' stay strings in YAML
+    return repr(value) if isinstance(value, float) else str(value)
 
 
 class _Child:

@@ -16,8 +16,16 @@ Every node also takes ``vehicle_file`` or ``map_file`` (empty: the shipped file)
 frame ids ``map_frame`` / ``base_frame``; docs/ros.md lists every parameter.
 """
 
-from ...core.vehicle import _find_data_file
-from ..params import declare_checked
+import signal
+import sys
+
+# Ctrl-C (or the launcher's SIGINT) while a node is still importing numpy/scipy ends it quietly
+# with the shell's 130 instead of a KeyboardInterrupt traceback; rclpy.init installs its own
+# handler for the node's life.
+signal.signal(signal.SIGINT, lambda *_: sys.exit(130))
+
+from ...core.vehicle import _find_data_file  # noqa: E402 - after the handler
+from ..params import declare_checked  # noqa: E402
 
 
 def config_path(name):

@@ -5,11 +5,12 @@ in-process bus steps) with its own loop instead of a timer, in one of two modes:
 
 ``lockstep`` (default)
     The simulator advances one control period (``control_period``, from config/controller.yaml
-    ``rate_hz``) only once the rotor command stamped for that period has arrived, so a run does
-    not depend on the machine's speed; everything else (detection, spot selection, planning)
-    runs meanwhile in its own node, and the vehicle flies on the last command while it waits
-    for nothing else. A sensor sample lost on the best-effort topics is re-sent after
-    ``resend_after`` of wall time.
+    ``rate_hz``) only once the rotor command stamped for that period has arrived and the fault
+    detector's heartbeat (/emergency/fault, every 10 ms of sample time) is at most
+    ``max_detector_lag`` behind, so a run does not depend on the machine's speed and the
+    detector never loses an IMU sample; spot selection and planning run meanwhile in their own
+    nodes (their latency costs simulated time). The odometry of a period is published first
+    (the controller waits for it); a lost one is re-sent after ``resend_after`` of wall time.
 ``real_time``
     The simulator follows the wall clock and steps with whatever command has arrived; a period
     whose command is older than the period is a deadline miss (counted, with the command's
@@ -34,11 +35,12 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from ...core.components import SimulatorComponent
+from ...core.components import Every, SimulatorComponent
 from ...core.fileio import ConfigError
 from ...core.scenario import Scenario, initial_state
 from ...core.sim import Simulator, sim_config_from_mapping
-from ...core.topics import (BY_NAME, CLOCK, ROTOR_COMMAND, SIMULATOR, TOUCHDOWN, TRUTH)
+from ...core.topics import (BY_NAME, CLOCK, FAULT, ODOM, ROTOR_COMMAND, SIMULATOR, TOUCHDOWN,
+                            TRUTH)
 from .. import convert
 from ..node import CONFIG_ERRORS
 from ..params import (ParameterError, declare_checked, declare_from_yaml, exit_on_config_error,
@@ -87,12 +89,16 @@ class SimulatorNode(Node):
         self._cond = threading.Condition()
         self._command = None                    # the newest RotorSpeeds
         self._command_wall = None               # wall time it arrived [s]
-        self._publishers = {name: self.create_publisher(convert.converter(name).msg_type,
-                                                        name, profile(name))
-                            for name in self.component.outputs}
+        self._outputs = {name: self.create_publisher(convert.converter(name).msg_type,
+                                                     name, profile(name))
+                         for name in self.component.outputs}
         self._clock = self.create_publisher(Clock, CLOCK, profile(CLOCK))
         self.create_subscription(convert.converter(ROTOR_COMMAND).msg_type, ROTOR_COMMAND,
                                  self._receive, profile(ROTOR_COMMAND))
+        self._detector_t = None                 # stamp of the detector's newest status
+        if self.mode == 'lockstep' and self.max_detector_lag > 0.0:
+            self.create_subscription(convert.converter(FAULT).msg_type, FAULT,
+                                     self._detector_status, profile(FAULT))
         self.rejected = 0
         self.stats = {'mode': self.mode, 'periods': 0, 'deadline_misses': 0, 'resends': 0,
                       'round_trip_ms': [], 'command_age_ms': [], 'step_wall_ms': []}
@@ -121,6 +127,10 @@ class SimulatorNode(Node):
                                       (1e-4, 0.1))
         truth = declare_checked(self, 'truth_period', 0.01, 's', 'between /sim/truth samples',
                                 (1e-4, 10.0))
+        self._clock_tick = Every(declare_checked(
+            self, 'clock_period', 0.01, 's', 'between /clock messages (the nodes take their '
+            'control times from the sample stamps; /clock serves their timers and logs)',
+            (1e-4, 1.0)))
         battery = declare_checked(self, 'battery_period', 0.1, 's',
                                   'between /quad/battery samples', (1e-3, 10.0))
         self.duration = declare_checked(self, 'duration', 0.0, 's',
@@ -134,6 +144,9 @@ class SimulatorNode(Node):
         self.resend_after = declare_checked(self, 'resend_after', 0.05, 's',
                                             'lockstep: wall time before re-sending samples',
                                             (1e-3, 10.0))
+        self.max_detector_lag = declare_checked(
+            self, 'max_detector_lag', 0.02, 's', 'lockstep: wait while the fault detector\'s '
+            'heartbeat is older than this (0: do not wait for it)', (0.0, 10.0))
         self.stall_timeout = declare_checked(self, 'stall_timeout', 30.0, 's',
                                              'lockstep: wall time without a command that ends '
                                              'the run', (0.1, 3600.0))
@@ -173,10 +186,22 @@ class SimulatorNode(Node):
             self._command_wall = time.perf_counter()
             self._cond.notify_all()
 
+    def _detector_status(self, msg):
+        try:
+            t = convert.from_msg(FAULT, msg, self.frames).t
+        except convert.MessageError:
+            return
+        with self._cond:
+            self._detector_t = t
+            self._cond.notify_all()
+
+    def _detector_behind(self, t):
+        return self._detector_t is not None and self._detector_t < t - self.max_detector_lag
+
     def _publish(self, outputs):
         for name, sample in outputs:
-            self._publishers[name].publish(convert.to_msg(name, sample, self.frames,
-                                                          self.component.t))
+            self._outputs[name].publish(convert.to_msg(name, sample, self.frames,
+                                                       self.component.t))
 
     def _publish_clock(self, t):
         self._clock.publish(convert.clock_to_msg(t))
@@ -189,9 +214,9 @@ class SimulatorNode(Node):
         deadline = time.monotonic() + self.graph_timeout
         with self._cond:
             while True:
-                missing = [f'{name} ({self._publishers[name].get_subscription_count()}/{n} '
+                missing = [f'{name} ({self._outputs[name].get_subscription_count()}/{n} '
                            f'subscribers)' for name, n in need.items()
-                           if self._publishers[name].get_subscription_count() < n]
+                           if self._outputs[name].get_subscription_count() < n]
                 if self.count_publishers(ROTOR_COMMAND) < 1:
                     missing.append(f'{ROTOR_COMMAND} (no publisher)')
                 if not missing:
@@ -206,7 +231,8 @@ class SimulatorNode(Node):
         began = time.monotonic()
         last_send = began
         with self._cond:
-            while self._command is None or self._command.t < t - _EPS_T:
+            while self._command is None or self._command.t < t - _EPS_T or \
+                    self._detector_behind(t):
                 now = time.monotonic()
                 if now - began > self.stall_timeout:
                     raise TimeoutError(f'no rotor command for t = {t:.3f} s within '
@@ -253,8 +279,11 @@ class SimulatorNode(Node):
                 out = comp.step()
                 if any(name == TOUCHDOWN for name, _ in out):
                     end = min(end, comp.t + self.linger)
+                if self._clock_tick.due(comp.t):
+                    self._publish_clock(comp.t)
+                # the controller's odometry first: it is what the next period waits for
+                out.sort(key=lambda item: item[0] != ODOM)
                 self._publish(out)
-            self._publish_clock(comp.t)
             sent_wall = time.perf_counter()
             self.stats['step_wall_ms'].append((sent_wall - began) * 1e3)
             self.stats['periods'] += 1

@@ -1,0 +1,125 @@
+"""``quad-emergency launch``: the emergency landing through the ROS 2 node graph (DDS)."""
+
+import json
+import os
+
+from .common import (MAX_SEED, add_failed_rotor_option, add_vehicle_option, bounded_float,
+                     bounded_int, check_vehicle_can_fly, exit_code, finite_float, input_file,
+                     output_dir, to_jsonable)
+from .simulate import MAX_DURATION, duration_s
+
+
+def register(subparsers):
+    """Add the ``launch`` subcommand."""
+    p = subparsers.add_parser(
+        'launch', help='fly the emergency landing through the ROS 2 node graph',
+        description='Start the six nodes (simulator, fault_detector, trim_controller, '
+                    'landing_spot_selector, rrt_planner, emergency_guidance) as processes on '
+                    'a free ROS_DOMAIN_ID (localhost discovery), record the flight from the '
+                    'topics and stop every node at touchdown. Outputs as `mission`: '
+                    'summary.json, trajectory.csv, plot.png, mission.png.')
+    add_vehicle_option(p)
+    p.add_argument('--map', metavar='FILE', default=None, type=input_file,
+                   help='obstacle map (default: maps/paper_city.yaml)')
+    p.add_argument('--start', type=finite_float, nargs=3, metavar=('X', 'Y', 'Z'),
+                   default=(500.0, 500.0, 550.0),
+                   help="hover position [m, world ENU] (default: the paper's (500, 500, 550))")
+    add_failed_rotor_option(p)
+    p.add_argument('--failure-time', type=bounded_float(0.0, unit=' s'), default=5.0,
+                   metavar='T', help='failure time [s] (default 5)')
+    p.add_argument('--duration', type=duration_s, default=900.0, metavar='T',
+                   help=f'cap on simulated time [s], at most {MAX_DURATION:g} (default 900)')
+    p.add_argument('--seed', type=bounded_int(0, MAX_SEED), default=0)
+    p.add_argument('--wind', type=finite_float, nargs=3, metavar=('VX', 'VY', 'VZ'),
+                   default=(0.0, 0.0, 0.0))
+    mode = p.add_mutually_exclusive_group()
+    mode.add_argument('--lockstep', dest='mode', action='store_const', const='lockstep',
+                      help='the simulator waits for each command (default; independent of '
+                           'the machine speed)')
+    mode.add_argument('--real-time', dest='mode', action='store_const', const='real_time',
+                      help='the simulator follows the wall clock; deadline misses are counted')
+    p.set_defaults(mode='lockstep')
+    p.add_argument('--domain-id', type=bounded_int(0, 232), default=None,
+                   help='ROS_DOMAIN_ID (default: a free one, held for the run)')
+    p.add_argument('--wall-timeout', type=bounded_float(1.0, 86400.0, unit=' s'),
+                   default=3600.0, metavar='S', help='cap on wall time [s] (default 3600)')
+    p.add_argument('--out', metavar='DIR', required=True, type=output_dir,
+                   help='output folder')
+    p.set_defaults(func=run)
+
+
+def run(args):
+    """Launch the graph, fly, write the outputs; exit by the outcome."""
+    from ..core.maps import load_map
+    from ..core.scenario import check_failure_time, write_outputs
+    from ..core.vehicle import _find_data_file, load_vehicle
+    from ..ros.launcher import LaunchError, LaunchOptions, launch
+    check_failure_time(args.failure_time, args.duration, 'launch --failure-time/--duration')
+    map_file = args.map or _find_data_file('maps', 'paper_city.yaml')
+    obstacle_map = load_map(map_file)
+    obstacle_map.check_position(args.start, '--start')
+    vehicle = load_vehicle(args.vehicle)
+    check_vehicle_can_fly(vehicle, args.failed_rotor, where=args.vehicle or 'vehicle')
+    os.makedirs(args.out, exist_ok=True)
+    opts = LaunchOptions(map_file=os.path.abspath(map_file),
+                         vehicle_file=os.path.abspath(args.vehicle) if args.vehicle else '',
+                         start=tuple(args.start), failed_rotors=tuple(args.failed_rotor),
+                         failure_time=args.failure_time, seed=args.seed, wind=tuple(args.wind),
+                         mode=args.mode, duration=args.duration,
+                         wall_timeout=args.wall_timeout, out=os.path.abspath(args.out),
+                         domain_id=args.domain_id)
+    try:
+        result, report = launch(opts)
+    except LaunchError as exc:
+        print(f'quad-emergency launch: failed: {exc}')
+        return 1
+    paths = write_outputs(result, args.out)
+    paths += plot_launch(result, report, obstacle_map, args.out)
+    s = result.summary
+    print(json.dumps(to_jsonable({k: v for k, v in s.items() if k not in ('path', 'events')}),
+                     indent=2))
+    print(summary_text(s))
+    print('wrote ' + ', '.join(paths))
+    return exit_code(s['outcome'])
+
+
+def summary_text(s):
+    """Return a few human lines about a launched flight."""
+    spot = s.get('landing_spot')
+    td = s.get('touchdown_position')
+    timing = s.get('timing', {})
+    lines = [f'outcome: {s["outcome"]}'
+             + (f' at {s["touchdown_speed"]:.2f} m/s' if s.get('touchdown_speed') else '')]
+    if s.get('fault_detected_at') is not None:
+        lines.append(f'rotor {s["isolated_rotor"]} declared at t = {s["fault_detected_at"]:.3f} '
+                     f's (failure at {s["fault_injected_at"]:.3f} s)')
+    if spot is not None:
+        lines.append(f'landing spot ({spot[0]:g}, {spot[1]:g}, {spot[2]:g}) m; path published '
+                     f'{timing.get("fault_to_path_wall_s", float("nan")):.2f} s (wall) after '
+                     f'the fault message')
+    if td is not None:
+        lines.append(f'touchdown at ({td[0]:.1f}, {td[1]:.1f}) m, smallest obstacle distance '
+                     f'{s.get("min_obstacle_clearance", float("nan")):.1f} m')
+    lines.append(f'{s["sim_time"]:.1f} s simulated in {s["wall_time"]:.1f} s of flight wall '
+                 f'time ({s["real_time_factor"]:.2f}x real time), '
+                 f'{s["launch_wall_time"]:.1f} s in all')
+    return '\n'.join(lines)
+
+
+def plot_launch(result, report, obstacle_map, out_dir):
+    """Draw plot.png and mission.png (the published path and the flown one); return paths."""
+    import numpy as np
+    from ..core.planning import PlanResult, path_length
+    from ..plotting import save
+    from ..plotting.planning import plot_plan
+    from ..plotting.simulation import plot_run
+    paths = [plot_run(result, os.path.join(out_dir, 'plot.png'))]
+    if report.get('path'):
+        path = np.array(report['path'])
+        length = path_length(path)
+        plan = PlanResult(True, path, path, length, length, 0, 0.0, 'rrtstar')
+        fig = plot_plan(obstacle_map, plan, flown_w=result.log[:, 1:4],
+                        title=f'emergency landing through the node graph on '
+                              f'{obstacle_map.name}: published path (yellow), flown (dashed)')
+        paths.append(save(fig, os.path.join(out_dir, 'mission.png')))
+    return paths

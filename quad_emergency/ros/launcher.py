@@ -1,0 +1,222 @@
+"""Start the node graph, fly one emergency landing through DDS, record and score it.
+
+:func:`launch` starts the six nodes (:data:`~quad_emergency.core.topics.NODES`) as child
+processes on one ROS_DOMAIN_ID (:class:`~.processes.ProcessGroup`), listens to the flight with
+a :class:`~.probe.Probe` that feeds the same :class:`~quad_emergency.core.recorder.FlightRecorder`
+the in-process runner uses, and ends at touchdown (or a collision, or the time cap) with every
+child stopped. A child that dies during the flight ends the run with its name and exit code.
+"""
+
+import os
+import threading
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..core import topics
+from ..core.fileio import to_jsonable
+from ..core.topics import (FAULT, LANDING_SPOT, NODES, PATH, SIMULATOR, STATE, STATUS,
+                           TOUCHDOWN, TRUTH)
+from .processes import ProcessGroup, python_node_argv
+
+#: Contract topics the launcher records (besides what the FlightRecorder needs).
+RECORDED = (FAULT, LANDING_SPOT, PATH, STATE, STATUS)
+
+
+class LaunchError(RuntimeError):
+    """The graph could not fly: a node died, the simulator stalled, or nothing started."""
+
+
+@dataclass
+class LaunchOptions:
+    """What to fly (SI units, world ENU); the ``quad-emergency launch`` options."""
+
+    map_file: str
+    vehicle_file: str = ''
+    start: tuple = (500.0, 500.0, 550.0)
+    failed_rotors: tuple = (4,)
+    failure_time: float = 5.0
+    seed: int = 0
+    wind: tuple = (0.0, 0.0, 0.0)
+    noise: bool = True
+    mode: str = 'lockstep'
+    duration: float = 900.0            # [s] simulated time cap
+    wall_timeout: float = 3600.0       # [s] wall time cap of the whole run
+    out: str = None
+    domain_id: int = None
+    node_params: dict = field(default_factory=dict)   # node -> {name: value} extra
+
+
+def node_parameters(opts):
+    """Return ``{node: {parameter: value}}`` for the six nodes of a launch."""
+    common = {'vehicle_file': opts.vehicle_file}
+    with_map = {'map_file': opts.map_file}
+    sim_stats = os.path.join(opts.out, 'simulator_stats.json') if opts.out else ''
+    params = {
+        SIMULATOR: dict(common, start=list(opts.start),
+                        failed_rotors=','.join(str(k) for k in opts.failed_rotors),
+                        failure_time=opts.failure_time, seed=opts.seed, wind=list(opts.wind),
+                        noise=opts.noise, mode=opts.mode, duration=opts.duration,
+                        truth_subscribers=1, stats_file=sim_stats),
+        topics.DETECTOR: dict(common, use_sim_time=True),
+        topics.CONTROLLER: dict(common, use_sim_time=True),
+        topics.SELECTOR: dict(with_map, use_sim_time=True),
+        topics.PLANNER: dict(with_map, use_sim_time=True),
+        topics.GUIDANCE: dict(with_map, use_sim_time=True, hold_position=list(opts.start)),
+    }
+    for node, extra in opts.node_params.items():
+        params[node].update(extra)
+    return params
+
+
+class FlightListener:
+    """Feed a FlightRecorder from a probe and keep the mission's messages with their times."""
+
+    def __init__(self, recorder):
+        self.recorder = recorder
+        self.lock = threading.Lock()
+        self.ended = threading.Event()
+        self.sim_t = None                  # newest truth stamp [s]
+        self.first_wall = None             # wall time of the first truth sample [s]
+        self.last_wall = None
+        self.arrivals = {}                 # topic -> [(wall s, sim s, sample)]
+
+    def __call__(self, topic, sample, wall):
+        with self.lock:
+            if topic == TRUTH:
+                self.sim_t = sample.t
+                self.first_wall = self.first_wall or wall
+                self.last_wall = wall
+            if topic in self.recorder.inputs:
+                self.recorder.handle(topic, sample, sample_time(sample, self.sim_t))
+            if topic in RECORDED or topic == TOUCHDOWN:
+                self.arrivals.setdefault(topic, []).append((wall, self.sim_t, sample))
+            if self.recorder.done:
+                self.ended.set()
+
+    def first(self, topic, predicate=None):
+        """Return the first (wall, sim time, sample) on ``topic`` matching, or None."""
+        for item in self.arrivals.get(topic, ()):
+            if predicate is None or predicate(item[2]):
+                return item
+        return None
+
+
+def sample_time(sample, default):
+    """Return the stamp of a sample (its ``t``), or ``default`` for one without."""
+    t = getattr(sample, 't', None)
+    return default if t is None else t
+
+
+def launch(opts, log=print):
+    """Fly ``opts`` through the node graph; return (ScenarioResult, report dict).
+
+    Raises
+    ------
+    LaunchError
+        If a node dies, the simulator stalls, or the flight does not start within the wall
+        timeout; every child is stopped first.
+    """
+    from ..core.maps import load_map
+    from ..core.recorder import FlightRecorder
+    from ..core.scenario import Scenario, _spin_axis, build_summary
+    from ..core.vehicle import load_vehicle
+    from .domain import reserve_domain_id
+    from .probe import Probe
+    obstacle_map = load_map(opts.map_file)
+    vehicle = load_vehicle(opts.vehicle_file or None)
+    scenario = Scenario(name='launch', start=tuple(opts.start),
+                        failed_rotor=tuple(opts.failed_rotors), failure_time=opts.failure_time,
+                        duration=opts.duration, map=opts.map_file, log_rate=20.0)
+    recorder = FlightRecorder(scenario.failure_rotors, opts.failure_time,
+                              _spin_axis(vehicle, scenario), scenario.log_rate, obstacle_map)
+    listener = FlightListener(recorder)
+    lock = None
+    domain = opts.domain_id
+    if domain is None:
+        domain, lock = reserve_domain_id()
+    params = node_parameters(opts)
+    error = None
+    wall0 = time.perf_counter()
+    try:
+        with ProcessGroup(domain_id=domain) as group, Probe(domain, 'launch_recorder') as probe:
+            for topic in recorder.inputs + RECORDED:
+                probe.subscribe(topic, callback=listener)
+            for name in NODES:                       # the simulator waits for the others
+                group.start(name, python_node_argv(f'quad_emergency.ros.nodes.{name}', name,
+                                                   params[name]))
+            log(f'launch: {len(NODES)} nodes on ROS_DOMAIN_ID {domain} ({opts.mode})')
+            deadline = time.monotonic() + opts.wall_timeout
+            while not listener.ended.wait(0.2):
+                dead = group.poll()
+                if dead:
+                    raise LaunchError('; '.join(f'node {n} exited with code {c}'
+                                                for n, c in dead))
+                if listener.sim_t is not None and listener.sim_t >= opts.duration - 1e-9:
+                    break
+                if time.monotonic() > deadline:
+                    raise LaunchError(f'no touchdown within the wall timeout of '
+                                      f'{opts.wall_timeout:g} s (t = {listener.sim_t})')
+            probe_counts = {t: len(probe.messages(t, raw=True)) for t in recorder.inputs
+                            + RECORDED}
+            codes = group.stop()
+    except LaunchError as exc:
+        error = str(exc)
+    finally:
+        if lock is not None:
+            lock.release()
+    if error is not None:
+        raise LaunchError(error)
+    with listener.lock:
+        recorder.finish()
+        result = _result(scenario, recorder)
+        wall = (listener.last_wall or 0.0) - (listener.first_wall or 0.0)
+        result.summary = build_summary(result, recorder.context(wall))
+        report = _report(listener, result, obstacle_map, probe_counts, codes,
+                         time.perf_counter() - wall0)
+    result.summary.update(report)
+    return result, report
+
+
+def _result(scenario, recorder):
+    from ..core.scenario import ScenarioResult
+    from ..core.sim import Touchdown
+    td = recorder.touchdown
+    return ScenarioResult(
+        scenario=scenario, summary={}, log=np.array(recorder.rows),
+        setpoints=np.array(recorder.setpoints), tilt=np.array(recorder.tilts),
+        touchdown=None if td is None else Touchdown(td.t, tuple(td.pos_w), tuple(td.vel_w)),
+        fault_declared_at=recorder.declared_at, declared_rotors=recorder.declared)
+
+
+def _report(listener, result, obstacle_map, counts, codes, total_wall):
+    """Return the launch's own summary keys (spot, path, timings, message counts)."""
+    out = {}
+    spot = listener.first(LANDING_SPOT)
+    path = listener.first(PATH)
+    fault = listener.first(FAULT, lambda s: s.fault)
+    out['landing_spot'] = None if spot is None else spot[2].spot_w.tolist()
+    td = result.touchdown
+    out['touchdown_position'] = None if td is None else list(td.pos_w)
+    out['path'] = None if path is None else path[2].points.tolist()
+    if len(result.log):
+        out['min_obstacle_clearance'] = float(obstacle_map.clearance(result.log[:, 1:4]).min())
+    timing = {}
+    if fault is not None:
+        timing['fault_message_wall_s'] = fault[0]
+        for key, item in (('spot', spot), ('path', path)):
+            if item is not None:
+                timing[f'fault_to_{key}_wall_s'] = item[0] - fault[0]
+                if item[1] is not None and fault[1] is not None:
+                    timing[f'fault_to_{key}_sim_s'] = item[1] - fault[1]
+    out['timing'] = timing
+    out['events'] = [{'t': sim, 'source': getattr(s, 'source', 'emergency_guidance'),
+                      'message': getattr(s, 'message', None) or getattr(s, 'phase', '')}
+                     for topic in (STATE, STATUS)
+                     for _, sim, s in listener.arrivals.get(topic, ())]
+    out['events'].sort(key=lambda e: (e['t'] is None, e['t'] or 0.0))
+    out['message_counts'] = counts
+    out['exit_codes'] = codes
+    out['launch_wall_time'] = total_wall
+    return to_jsonable(out)
