@@ -35,7 +35,7 @@ setup(
         # PyPI wheels of ROS 2 Jazzy; leave out when a system ROS install provides rclpy.
         'ros': ['ros-jazzy-rclpy', 'ros-jazzy-common-interfaces',
                 'ros-jazzy-rmw-fastrtps-cpp'],
-        'test': ['pytest', 'flake8', 'hypothesis'],
+        'test': ['pytest', 'flake8', 'hypothesis', 'colcon-core', 'colcon-ros'],
     },
     zip_safe=True,
     maintainer='quad_emergency developers',
