@@ -5,8 +5,8 @@ b: 1.0                   # -, distance weight (paper sec. V)
 resolution: 1.0          # m, ground grid spacing (paper: 1 m)
 min_clearance: 0.0       # m, smallest admissible clearance r (0: no limit)
 # Energy horizon: fly level at cruise_speed, then descend at descent_speed, both at the
-# relaxed-hover power of the trim; flight time = (1 - energy_reserve) remaining_energy / power.
-remaining_energy: 20000.0  # J, battery energy left at the failure (about 5.6 Wh)
-energy_reserve: 0.2      # -, fraction of remaining_energy kept in reserve
+# relaxed-hover power of the trim; flight time = (1 - energy_reserve) E / power, E the energy
+# left in the battery (/quad/battery; the simulator starts with battery_energy of sim.yaml).
+energy_reserve: 0.2      # -, fraction of the battery's energy kept in reserve
 cruise_speed: 5.0        # m/s
 descent_speed: 3.0       # m/s

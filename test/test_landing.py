@@ -185,7 +185,7 @@ def test_energy_horizon_against_hand_computation():
     assert level == pytest.approx(865.07, abs=0.01)
     horizon = energy_horizon(44.9, 550.0, 20000.0, 0.2, 5.0, 3.0)
     assert horizon == pytest.approx(1025.11, abs=0.01)
-    assert load_landing_config().horizon(44.9, 550.0) == pytest.approx(horizon)
+    assert load_landing_config().horizon(44.9, 550.0, 20000.0) == pytest.approx(horizon)
     assert energy_horizon(50.0, 0.0, 1000.0, 0.0, 2.0, 1.0) == pytest.approx(40.0)
     with pytest.raises(InsufficientEnergy, match='less than the 183.3 s needed'):
         energy_horizon(44.9, 550.0, 5000.0)
@@ -196,7 +196,7 @@ def test_energy_horizon_against_hand_computation():
 def test_landing_config_file_and_errors():
     config = load_landing_config()
     assert (config.a, config.b, config.resolution) == (50000.0, 1.0, 1.0)
-    good = {k: getattr(config, k) for k in ('a', 'b', 'resolution', 'remaining_energy',
+    good = {k: getattr(config, k) for k in ('a', 'b', 'resolution',
                                             'energy_reserve', 'cruise_speed',
                                             'descent_speed', 'min_clearance')}
     for key, value, message in [('energy_reserve', 1.5, 'energy_reserve: must be < 1, got 1.5'),
@@ -243,8 +243,8 @@ def test_cli_energy_horizon_and_errors(capsys):
     assert status == 0
     horizon = json.loads(text)['horizon']
     # The trim's relaxed-hover power for the paper vehicle is near 44.9 W (paper sec. III-C).
-    assert load_landing_config().horizon(47.0, 10.0) < horizon
-    assert horizon < load_landing_config().horizon(42.0, 10.0)
+    assert load_landing_config().horizon(47.0, 10.0, 20000.0) < horizon
+    assert horizon < load_landing_config().horizon(42.0, 10.0, 20000.0)
     status, _ = _cli('--map', os.path.join(MAPS, 'no_landing.yaml'), '--position', '25', '25',
                      '35', '--horizon', '100')
     assert status == 1

@@ -224,6 +224,7 @@ def test_trim_controller_commands_on_each_tick_and_switches_to_the_relaxed_hover
         probe.wait_for_subscribers(topics.ODOM, timeout=CONTROLLER_TIMEOUT)
         probe.wait_for_subscribers(topics.SETPOINT)
         probe.wait_for_subscribers(topics.FAULT)
+        probe.wait_for_publishers(topics.ROTOR_COMMAND)    # volatile: match before the first
         probe.publish(topics.SETPOINT, signals.Setpoint(0.0, np.array(pos), np.zeros(3)))
 
         def tick(k):
@@ -277,8 +278,9 @@ def test_landing_spot_selector_answers_requests_as_the_core_does():
     trim = relaxed_hover_trim(vehicle, 1.0)
     start = np.array([10.0, 10.0, 20.0])
     battery = signals.BatterySample(0.5, 500.0, 20000.0, 11.1)
-    # the energy the node reads back (BatteryState is float32)
-    energy = convert.battery_from_msg(convert.battery_to_msg(battery)).energy
+    # the energy the node reads back: BatteryState's charge and voltage are float32 on the wire
+    msg = convert.battery_to_msg(battery)
+    energy = float(np.float32(msg.charge)) * 3600.0 * float(np.float32(msg.voltage))
     horizon = energy_horizon(trim.power, start[2] - site.ground_z, energy, cfg.energy_reserve,
                              cfg.cruise_speed, cfg.descent_speed)
     expected = site.select(start, horizon=horizon, a=cfg.a, b=cfg.b,
@@ -406,6 +408,7 @@ def test_emergency_guidance_holds_stabilizes_and_follows_the_path():
         probe.subscribe(topics.STATE)
         probe.subscribe(topics.PLAN_REQUEST)
         probe.wait_for_subscribers(topics.ODOM, timeout=START_TIMEOUT)
+        probe.wait_for_publishers(topics.SETPOINT)         # volatile: match before the first
         for name in (topics.FAULT, topics.TRIM, topics.PATH):
             probe.wait_for_subscribers(name)
         assert probe.wait_for(topics.STATE).phase == 'hold', f'{topics.STATE}: not hold'

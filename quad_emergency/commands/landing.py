@@ -38,6 +38,10 @@ def register(subparsers):
     add_vehicle_option(p)
     add_failed_rotor_option(p, several=False, help='failed rotor 1..4 for the trim power '
                                                    '(default: 4)')
+    p.add_argument('--energy', type=bounded_float(0.0, open_minimum=True, unit=' J'),
+                   default=None, metavar='J',
+                   help="battery energy left for the energy horizon [J] (default: "
+                        "config/sim.yaml's battery_energy)")
     p.add_argument('--plot', metavar='FILE', type=plot_file,
                    help='write a figure like the paper\'s Fig. 3 (.png, .pdf or .svg)')
     p.add_argument('--json', action='store_true', help='print the result as JSON')
@@ -47,6 +51,7 @@ def register(subparsers):
 def _run(args):
     from ..core.landing import LandingSiteMap, NoLandingSpot, load_landing_config
     from ..core.maps import load_map
+    from ..core.sim import load_sim_config
     config = load_landing_config(args.config)
     obstacle_map = load_map(args.map)
     obstacle_map.check_position(args.position, '--position')
@@ -59,7 +64,8 @@ def _run(args):
         if args.horizon is None:
             power = _hover_power(args.vehicle, args.failed_rotor)
             altitude = args.position[2] - obstacle_map.bounds.min[2]
-            horizon = config.horizon(power, altitude)
+            energy = args.energy if args.energy is not None else load_sim_config().battery_energy
+            horizon = config.horizon(power, altitude, energy)
         else:
             horizon = args.horizon
         t0 = time.perf_counter()

@@ -371,7 +371,7 @@ class LandingSpotComponent(Component):
         return self._answer(t)
 
     def _answer(self, t):
-        from .landing import LandingError, energy_horizon
+        from .landing import LandingError
         req = self.request
         self.answered = req.t
         here = np.asarray(req.start_w, dtype=float)
@@ -380,9 +380,7 @@ class LandingSpotComponent(Component):
         try:
             horizon = math.inf
             if self.trim.feasible and energy is not None:
-                horizon = energy_horizon(self.trim.power, here[2] - self.site.ground_z,
-                                         energy, cfg.energy_reserve, cfg.cruise_speed,
-                                         cfg.descent_speed)
+                horizon = cfg.horizon(self.trim.power, here[2] - self.site.ground_z, energy)
             spot = self.site.select(here, horizon=horizon, a=cfg.a, b=cfg.b,
                                     min_clearance=cfg.min_clearance)
         except LandingError as exc:

@@ -396,20 +396,21 @@ class LandingConfig:
     a: float = DEFAULT_A              # [m] clearance weight of eq. (path_cost)
     b: float = DEFAULT_B              # [-] distance weight of eq. (path_cost)
     resolution: float = 1.0           # [m] ground grid spacing
-    remaining_energy: float = 20000.0  # [J] battery energy left at the failure
-    energy_reserve: float = 0.2       # [-] fraction of remaining_energy kept in reserve
+    energy_reserve: float = 0.2       # [-] fraction of the battery's energy kept in reserve
     cruise_speed: float = 5.0         # [m/s] level flight speed of the horizon model
     descent_speed: float = 3.0        # [m/s] vertical descent speed of the horizon model
     min_clearance: float = 0.0        # [m] smallest admissible clearance r
 
-    def horizon(self, hover_power, altitude):
-        """Return :func:`energy_horizon` [m] for these parameters."""
-        return energy_horizon(hover_power, altitude, self.remaining_energy,
+    def horizon(self, hover_power, altitude, remaining_energy):
+        """Return :func:`energy_horizon` [m] for these parameters and the battery's energy
+        ``remaining_energy`` [J] (on the vehicle: /quad/battery; config/sim.yaml's
+        ``battery_energy`` for the simulator)."""
+        return energy_horizon(hover_power, altitude, remaining_energy,
                               self.energy_reserve, self.cruise_speed, self.descent_speed)
 
 
-_CONFIG_KEYS = ('a', 'b', 'resolution', 'remaining_energy', 'energy_reserve', 'cruise_speed',
-                'descent_speed', 'min_clearance')
+_CONFIG_KEYS = ('a', 'b', 'resolution', 'energy_reserve', 'cruise_speed', 'descent_speed',
+                'min_clearance')
 
 
 def landing_config_from_mapping(data, where='landing'):
@@ -422,7 +423,7 @@ def landing_config_from_mapping(data, where='landing'):
     """
     f = Fields(data, where, LandingConfigError)
     f.check_keys(_CONFIG_KEYS)
-    positive = ('a', 'resolution', 'remaining_energy', 'cruise_speed', 'descent_speed')
+    positive = ('a', 'resolution', 'cruise_speed', 'descent_speed')
     values = {k: f.real(k, positive=k in positive, nonnegative=True) for k in _CONFIG_KEYS}
     if values['energy_reserve'] >= 1.0:
         f.fail('energy_reserve', f'must be < 1, got {values["energy_reserve"]!r}')

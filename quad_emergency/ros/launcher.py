@@ -80,6 +80,7 @@ class FlightListener:
         self.sim_t = None                  # newest truth stamp [s]
         self.first_wall = None             # wall time of the first truth sample [s]
         self.last_wall = None
+        self.failure_wall = None           # wall time of the first truth sample after it
         self.arrivals = {}                 # topic -> [(wall s, sim s, sample)]
 
     def __call__(self, topic, sample, wall):
@@ -88,6 +89,9 @@ class FlightListener:
                 self.sim_t = sample.t
                 self.first_wall = self.first_wall or wall
                 self.last_wall = wall
+                if self.failure_wall is None and self.recorder.failure_rotors and \
+                        sample.t >= self.recorder.failure_time - 1e-9:
+                    self.failure_wall = wall
             if topic in self.recorder.inputs:
                 self.recorder.handle(topic, sample, sample_time(sample, self.sim_t))
             if topic in RECORDED or topic == TOUCHDOWN:
@@ -204,7 +208,11 @@ def _report(listener, result, obstacle_map, counts, codes, total_wall):
         out['min_obstacle_clearance'] = float(obstacle_map.clearance(result.log[:, 1:4]).min())
     timing = {}
     if fault is not None:
-        timing['fault_message_wall_s'] = fault[0]
+        if listener.failure_wall is not None:
+            timing['failure_to_fault_wall_s'] = fault[0] - listener.failure_wall
+        if result.summary.get('fault_injected_at') is not None:
+            timing['failure_to_fault_sim_s'] = fault[2].detected_at - \
+                result.summary['fault_injected_at']
         for key, item in (('spot', spot), ('path', path)):
             if item is not None:
                 timing[f'fault_to_{key}_wall_s'] = item[0] - fault[0]
