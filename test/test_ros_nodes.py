@@ -63,6 +63,9 @@ def running(node, params, probes=1):
                 opened.append(Probe(domain_id, name=f'probe_{i}'))
             yield (group, *opened)
             assert group.poll() == [], f'{node} exited early: {tail(group, node)}'
+        except BaseException:
+            print(f'[{node}] output:', *group.output(node), sep='\n')   # shown on failure
+            raise
         finally:
             for probe in opened:
                 probe.close()

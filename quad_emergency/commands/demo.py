@@ -1,4 +1,4 @@
-"""``quad-emergency demo``: the main job, from the trim to the landing, with figures."""
+"""``quad-emergency demo``: the main job, from the trim to the landing through the node graph."""
 
 import contextlib
 import io
@@ -51,11 +51,13 @@ def _run(args):
          ['plan', '--map', _map(), '--start', x, y, z, '--goal', gx, gy, gz,
           '--until-found', '--seed', '0', '--plot', os.path.join(out, 'fig4_plan.png')],
          'plan.txt'),
-        ('the emergency landing in the nonlinear simulator (rotor 4 fails at 2 s)',
-         ['mission', '--out', os.path.join(out, 'mission')], 'mission.txt'),
+        ('the emergency landing through the ROS 2 node graph (rotor 4 fails at 5 s)',
+         ['launch', '--start', x, y, z, '--failure-time', '5', '--out',
+          os.path.join(out, 'launch')], 'launch.txt'),
     ]
     codes = [_step(title, argv, out, log) for title, argv, log in steps]
-    print(f'\n=== demo finished: outputs in {out}/ (exit codes {codes})')
+    print(f'\n=== demo finished: outputs in {out}/ (exit codes {codes}); the flight: '
+          f'{os.path.join(out, "launch")}/summary.json, trajectory.csv, plot.png, mission.png')
     return 0 if all(c == 0 for c in codes) else 1
 
 
