@@ -3,10 +3,8 @@
 import json
 import os
 
-from .common import (MAX_SEED, add_failed_rotor_option, add_vehicle_option, bounded_float,
-                     bounded_int, check_vehicle_can_fly, exit_code, finite_float, input_file,
-                     output_dir, to_jsonable)
-from .simulate import MAX_DURATION, duration_s
+from .common import bounded_float, bounded_int, exit_code, output_dir, to_jsonable
+from .flight import add_flight_options, check_flight
 
 
 def register(subparsers):
@@ -18,20 +16,7 @@ def register(subparsers):
                     'a free ROS_DOMAIN_ID (localhost discovery), record the flight from the '
                     'topics and stop every node at touchdown. Outputs as `mission`: '
                     'summary.json, trajectory.csv, plot.png, mission.png.')
-    add_vehicle_option(p)
-    p.add_argument('--map', metavar='FILE', default=None, type=input_file,
-                   help='obstacle map (default: maps/paper_city.yaml)')
-    p.add_argument('--start', type=finite_float, nargs=3, metavar=('X', 'Y', 'Z'),
-                   default=(500.0, 500.0, 550.0),
-                   help="hover position [m, world ENU] (default: the paper's (500, 500, 550))")
-    add_failed_rotor_option(p)
-    p.add_argument('--failure-time', type=bounded_float(0.0, unit=' s'), default=5.0,
-                   metavar='T', help='failure time [s] (default 5)')
-    p.add_argument('--duration', type=duration_s, default=900.0, metavar='T',
-                   help=f'cap on simulated time [s], at most {MAX_DURATION:g} (default 900)')
-    p.add_argument('--seed', type=bounded_int(0, MAX_SEED), default=0)
-    p.add_argument('--wind', type=finite_float, nargs=3, metavar=('VX', 'VY', 'VZ'),
-                   default=(0.0, 0.0, 0.0))
+    add_flight_options(p, failure_time=5.0)
     mode = p.add_mutually_exclusive_group()
     mode.add_argument('--lockstep', dest='mode', action='store_const', const='lockstep',
                       help='the simulator waits for each command (default; independent of '
@@ -50,21 +35,15 @@ def register(subparsers):
 
 def run(args):
     """Launch the graph, fly, write the outputs; exit by the outcome."""
-    from ..core.maps import load_map
-    from ..core.scenario import check_failure_time, write_outputs
-    from ..core.vehicle import _find_data_file, load_vehicle
+    from ..core.scenario import write_outputs
     from ..ros.launcher import LaunchError, LaunchOptions, launch
-    check_failure_time(args.failure_time, args.duration, 'launch --failure-time/--duration')
-    map_file = args.map or _find_data_file('maps', 'paper_city.yaml')
-    obstacle_map = load_map(map_file)
-    obstacle_map.check_position(args.start, '--start')
-    vehicle = load_vehicle(args.vehicle)
-    check_vehicle_can_fly(vehicle, args.failed_rotor, where=args.vehicle or 'vehicle')
+    _, map_file, obstacle_map = check_flight(args, 'launch')
     os.makedirs(args.out, exist_ok=True)
     opts = LaunchOptions(map_file=os.path.abspath(map_file),
                          vehicle_file=os.path.abspath(args.vehicle) if args.vehicle else '',
                          start=tuple(args.start), failed_rotors=tuple(args.failed_rotor),
-                         failure_time=args.failure_time, seed=args.seed, wind=tuple(args.wind),
+                         failure_time=args.failure_time, seed=args.seed,
+                         wind=None if args.wind is None else tuple(args.wind),
                          mode=args.mode, duration=args.duration,
                          wall_timeout=args.wall_timeout, out=os.path.abspath(args.out),
                          domain_id=args.domain_id)

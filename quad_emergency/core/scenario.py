@@ -341,10 +341,10 @@ def initial_state(scenario, vehicle):
         return state, np.array(sol.rotor_speeds), np.array(sol.n)
     speeds = nominal_hover_speeds(vehicle)
     state = make_state(scenario.start, scenario.start_velocity, rotor_speed=speeds)
-    return state, np.array(speeds), _spin_axis(vehicle, scenario)
+    return state, np.array(speeds), spin_axis(vehicle, scenario)
 
 
-def _spin_axis(vehicle, scenario):
+def spin_axis(vehicle, scenario):
     """Return n_bar [body] of the scenario's failure (body z without one)."""
     if not scenario.failure_rotors or scenario.failure_efficiency > 0.0:
         return np.array([0.0, 0.0, 1.0])
@@ -416,7 +416,7 @@ def run_scenario(scenario, vehicle=None, sim_config=None, controller=None, detec
     cfg = make_sim_config(scenario, sim_config)
     state, trim_cmd, n_bar = initial_state(scenario, vehicle)
     if scenario.initial_trim == 'hover':
-        n_bar = _spin_axis(vehicle, scenario)
+        n_bar = spin_axis(vehicle, scenario)
     if controller is None:
         controller = make_controller(scenario, vehicle, trim_cmd)
     if scenario.detection == 'detector' and detector is None:

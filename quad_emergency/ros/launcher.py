@@ -37,9 +37,8 @@ class LaunchOptions:
     start: tuple = (500.0, 500.0, 550.0)
     failed_rotors: tuple = (4,)
     failure_time: float = 5.0
-    seed: int = 0
-    wind: tuple = (0.0, 0.0, 0.0)
-    noise: bool = True
+    seed: int = None                   # None: config/sim.yaml's
+    wind: tuple = None                 # [m/s; world ENU] None: config/sim.yaml's
     mode: str = 'lockstep'
     duration: float = 900.0            # [s] simulated time cap
     wall_timeout: float = 3600.0       # [s] wall time cap of the whole run
@@ -56,15 +55,18 @@ def node_parameters(opts):
     params = {
         SIMULATOR: dict(common, start=list(opts.start),
                         failed_rotors=','.join(str(k) for k in opts.failed_rotors),
-                        failure_time=opts.failure_time, seed=opts.seed, wind=list(opts.wind),
-                        noise=opts.noise, mode=opts.mode, duration=opts.duration,
-                        truth_subscribers=1, stats_file=sim_stats),
+                        failure_time=opts.failure_time, mode=opts.mode,
+                        duration=opts.duration, truth_subscribers=1, stats_file=sim_stats),
         topics.DETECTOR: dict(common, use_sim_time=True),
         topics.CONTROLLER: dict(common, use_sim_time=True),
         topics.SELECTOR: dict(with_map, use_sim_time=True),
         topics.PLANNER: dict(with_map, use_sim_time=True),
         topics.GUIDANCE: dict(with_map, use_sim_time=True, hold_position=list(opts.start)),
     }
+    if opts.seed is not None:
+        params[SIMULATOR]['seed'] = int(opts.seed)
+    if opts.wind is not None:
+        params[SIMULATOR]['wind'] = [float(v) for v in opts.wind]
     for node, extra in opts.node_params.items():
         params[node].update(extra)
     return params
@@ -124,7 +126,7 @@ def launch(opts, log=print):
     """
     from ..core.maps import load_map
     from ..core.recorder import FlightRecorder
-    from ..core.scenario import Scenario, _spin_axis, build_summary
+    from ..core.scenario import Scenario, spin_axis, build_summary
     from ..core.vehicle import load_vehicle
     from .domain import reserve_domain_id
     from .probe import Probe
@@ -134,7 +136,7 @@ def launch(opts, log=print):
                         failed_rotor=tuple(opts.failed_rotors), failure_time=opts.failure_time,
                         duration=opts.duration, map=opts.map_file, log_rate=20.0)
     recorder = FlightRecorder(scenario.failure_rotors, opts.failure_time,
-                              _spin_axis(vehicle, scenario), scenario.log_rate, obstacle_map)
+                              spin_axis(vehicle, scenario), scenario.log_rate, obstacle_map)
     listener = FlightListener(recorder)
     lock = None
     domain = opts.domain_id
