@@ -61,3 +61,11 @@ gap_test_span: 0.25                # s, from the last sample before the gap to t
 
 # Operating envelope (docs/detection.md): no declaration outside it
 airspeed_limit: 30.0               # m/s, airspeed estimated from the lateral drag residual
+
+# After the first decision (the monitor of a further loss; docs/detection.md): with ESC
+# telemetry only a rotor the ESC flags may be declared; without it the IMU alone may, but only
+# while the body-frame airspeed turns slowly (the unmodelled freestream terms of eqs. (prop_f),
+# (prop_tau) turn with the spinning body, and the baseline cannot follow them)
+monitor_turn_limit: 50.0           # m/s^2, de-rotated drag airspeed x |yaw rate| above which
+                                   # the IMU-only monitor stays silent (0.53 m/s at 95 rad/s)
+airspeed_filter_time: 0.25         # s, first-order filter of that de-rotated drag residual

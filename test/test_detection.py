@@ -504,11 +504,12 @@ def test_implausible_imu_samples_are_not_a_rotor_failure(vehicle, controller_con
 
 # -- a second failure after the latch -------------------------------------------------------------
 def fly_direct(vehicle, controller_config, failures, duration, seed=0, informed=True,
-               detector=None):
+               detector=None, esc=False):
     """Simulate with several failures ``[(rotors, t), ...]``; return (detector, simulator).
 
     The runner declares once; here every change of ``status().failed_rotors`` is passed to
     the controller if ``informed`` (else the nominal law flies on, as in the benchmark).
+    ``esc`` feeds the ESC telemetry too.
     """
     scenario = Scenario(start=(0.0, 0.0, 50.0), noise=True, seed=seed, duration=duration)
     state, cmd, _ = initial_state(scenario, vehicle)
@@ -517,10 +518,13 @@ def fly_direct(vehicle, controller_config, failures, duration, seed=0, informed=
         sim.schedule_failure(rotors, t, decay='instant')
     controller = FlightController(vehicle, controller_config)
     det = detector or RotorFailureDetector(vehicle)
-    declared, next_tick, imu_t = (), 0.0, None
+    declared, next_tick, imu_t, esc_t = (), 0.0, None, None
     setpoint = np.array(scenario.start)
     while sim.t < duration - 1e-9:
         t = sim.t
+        if esc and sim.esc_time != esc_t:
+            esc_t = sim.esc_time
+            det.update_telemetry(sim.esc_telemetry())
         if sim.imu_time != imu_t:
             imu_t = sim.imu_time
             det.update_imu(sim.imu())
@@ -545,11 +549,14 @@ def fly_direct(vehicle, controller_config, failures, duration, seed=0, informed=
     # law holds rotor 2 at 0 in the relaxed hover, so its failure would change nothing)
     (True, 3, LATENCY_GOAL),
 ])
+@pytest.mark.parametrize('esc', [False, True])
 def test_a_second_failure_after_the_latch_is_reported(vehicle, controller_config, informed,
-                                                      second, limit):
+                                                      second, limit, esc):
+    """IMU alone (hovering: below monitor_turn_limit) and ESC-flagged, IMU-confirmed."""
     det, sim = fly_direct(vehicle, controller_config, [((4,), 0.6), ((second,), 2.6)], 2.65,
-                          informed=informed)
+                          informed=informed, esc=esc)
     assert [d.rotors for d in det.decisions] == [(4,), (second,)]
+    assert det.decisions[1].channel == ('imu+esc' if esc else 'imu')
     st = det.status()
     assert st.failed_rotors == tuple(sorted((4, second)))
     assert st.detected_at == det.decision.t < 0.62
@@ -563,6 +570,42 @@ def test_no_second_declaration_in_20_s_of_relaxed_hover(vehicle, controller_conf
     assert [d.rotors for d in det.decisions] == [(4,)]
     assert abs(sim.state_floats[12]) > 80.0, 'the relaxed hover did not spin up'
     assert det.armed and det.status().imu_fault == ''
+
+
+def fly_path(start_w, seed, duration, esc=True):
+    """Fly the emergency path on maps/single_box.yaml (rotor 4 lost at 1 s); return the detector.
+
+    The fault-tolerant law accelerates along the path in the relaxed hover (~95 rad/s spin,
+    ~4 m/s after 10 s): the airspeed terms the detector's model leaves out turn with the body.
+    ``esc=False`` withholds the ESC telemetry from the detector.
+    """
+    from quad_emergency.core.mission import run_mission
+    from quad_emergency.core.vehicle import _find_data_file
+    saved = RotorFailureDetector.update_telemetry
+    if not esc:
+        RotorFailureDetector.update_telemetry = lambda self, rotor_speeds: True
+    try:
+        res, _ = run_mission(_find_data_file('maps', 'single_box.yaml'), start_w=start_w,
+                             failure_time=1.0, duration=duration, noise=True, seed=seed)
+    finally:
+        RotorFailureDetector.update_telemetry = saved
+    det = next(c.detector for c in res.bus.components if hasattr(c, 'detector'))
+    assert det.decision is not None and det.decision.rotors == (4,)
+    return det
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('start_z, seed, duration', [(45.0, 3, 15.5), (40.0, 1, 14.5)])
+@pytest.mark.parametrize('esc', [True, False])
+def test_no_false_second_failure_on_the_path_in_the_relaxed_hover(start_z, seed, duration,
+                                                                  esc):
+    """Before the fix: rotor 3 (seed 3, 14.7 s) and rotor 1 (seed 1, 13.8 s) declared lost."""
+    det = fly_path((50.0, 50.0, start_z), seed, duration, esc)
+    assert det.failed_rotors == (4,), det.decisions
+    # the IMU alone passed after the latch: the ESC flag (or the airspeed gate) refused it
+    assert det.monitor_refusals > 0
+    if not esc:
+        assert det.monitor_turn > det.config.monitor_turn_limit
 
 
 # -- a pair lost inside a dropout ----------------------------------------------------------------

@@ -42,7 +42,10 @@ the signature of a lost rotor (docs/detection.md has the derivation and the numb
 
 The first decision is latched until :meth:`RotorFailureDetector.reset`; after it the full bank
 stops and a monitor tests only the single rotors still turning, with the lost ones removed from
-the model, so that a further loss grows the reported set. :class:`ImuHealth` marks a stuck or
+the model, so that a further loss grows the reported set; with ESC telemetry that loss must be
+flagged by the ESC (the fault-tolerant law's spin turns the unmodelled airspeed terms into a
+residual no baseline absorbs), without it the IMU alone declares only while the body-frame
+airspeed turns slowly (``monitor_turn_limit``). :class:`ImuHealth` marks a stuck or
 implausible IMU stream (``FaultStatus.imu_fault``): nothing is declared from it. A rotor lost
 inside an IMU dropout is found by comparing the absolute residual after the gap with the one
 before it. Outside the operating envelope (``airspeed_limit``, estimated from the drag in the
@@ -126,6 +129,8 @@ class DetectionConfig:
     gap_linear_model_error: tuple = (0.4, 0.4, 0.4)    # [m/s^2]
     gap_test_span: float = 0.25                     # [s]
     airspeed_limit: float = 30.0                    # [m/s]
+    monitor_turn_limit: float = 50.0                # [m/s^2] IMU-only monitor (no telemetry)
+    airspeed_filter_time: float = 0.25              # [s] de-rotated drag residual filter
 
     def __post_init__(self):
         _validate(self)
@@ -160,7 +165,8 @@ def _validate(c):
     f = Fields(c.as_dict(), 'detection', DetectionConfigError)
     for key in ('imu_rate', 'gyro_noise', 'accel_noise', 'esc_noise', 'false_alarm_rate',
                 'reference_window', 'max_gap', 'max_loss_fraction', 'esc_timeout',
-                'gyro_range', 'gap_test_span', 'airspeed_limit'):
+                'gyro_range', 'gap_test_span', 'airspeed_limit', 'monitor_turn_limit',
+                'airspeed_filter_time'):
         f.real(key, positive=True)
     for key in ('fit_allowance', 'warmup', 'momentum_model_error', 'min_loss_fraction',
                 'esc_relative_tolerance', 'specific_force_margin'):
@@ -963,6 +969,8 @@ class RotorFailureDetector:
         self._w_measured = None
         self._active = np.arange(len(self.hypotheses))   # rotor sets still tested
         self._gap = None               # (t before the dropout, level rows, their parameters)
+        self._yaw = 0.0                # [rad] integrated gyro z (de-rotates the drag residual)
+        self._drag_n = [0.0, 0.0]      # [m/s^2] filtered drag residual, non-spinning frame
         self.health.reset()
         self.decision = None           # the first (latched) decision
         self.decisions = []            # every decision: the first, then further failures
@@ -971,6 +979,10 @@ class RotorFailureDetector:
         self.imu_faults = 0            # episodes of an untrusted IMU stream
         self.envelope_refusals = 0     # decisions refused: estimated airspeed > airspeed_limit
         self.airspeed_estimate = None  # [m/s] at the last decision attempt (drag residual)
+        self.monitor_airspeed = 0.0    # [m/s] de-rotated, filtered drag airspeed
+        self.monitor_turn = 0.0        # [m/s^2] monitor_airspeed x |yaw rate| (monitor gate)
+        self.monitor_refusals = 0      # post-latch samples the IMU alone passed, refused (no
+        #                                ESC flag on the rotor, or above monitor_turn_limit)
         self.history = []              # with record=True: (t, g per set, g_noise per set)
         self.max_statistic = 0.0       # largest g (or its chi^2 bound) of the last sample
         self.peak_statistic = 0.0      # largest max_statistic since the reset
@@ -1195,6 +1207,7 @@ class RotorFailureDetector:
                             for ro, rn in zip(self._contrib, contrib)])
                 self.filled_samples += 1
             self._d = d_new
+            self._track_airspeed(dt, gyro[2], e)
         self._push(self._d, e, contrib)
         self._last_e = e
         self._contrib = contrib
@@ -1344,7 +1357,7 @@ class RotorFailureDetector:
         rivals = self._rivals[np.ix_(act, act)]
         rival = np.where(rivals, best_any[None, :], -np.inf).max(axis=1)   # (H,)
         margin = g_iso - rival[None, :]
-        imu = plausible & (g >= th.detect) & (margin >= th.isolation)
+        imu = self._monitor_allows(plausible & (g >= th.detect) & (margin >= th.isolation))
         confirmed = np.zeros_like(imu)
         if esc_col is not None:
             confirmed[:, esc_col] = plausible[:, esc_col] \
@@ -1416,6 +1429,48 @@ class RotorFailureDetector:
         g, amp, fit = bank.glr_gap(dz, sig, ready)
         fit_ok = fit <= self._fit_level + self.config.fit_allowance * g
         return [(g, amp, fit_ok, g, [(GAP, int(m)) for m in bank.windows[ready]])]
+
+    def _track_airspeed(self, dt, yaw_rate, e):
+        """Update :attr:`monitor_airspeed` from the lateral specific-force residual ``e``.
+
+        The drag ``-K_D v_air / m`` is what the lateral residual holds; in the relaxed hover the
+        body spins (~95 rad/s), so a steady airspeed turns in the body frame and a plain mean
+        over the buffer (:meth:`_inside_envelope`) cancels it. Rotated by the integrated yaw
+        ``psi`` (``dt`` [s], ``yaw_rate`` [rad/s]) into a frame that does not spin, it is
+        steady and a first-order filter (``airspeed_filter_time``) averages the noise (0.11 m/s
+        std) and, in the spin, a body-fixed accelerometer bias out. Times ``|yaw_rate|`` it is
+        :attr:`monitor_turn`, the rate at which the body-frame airspeed turns: what the
+        buffer's offset + trend baseline cannot follow.
+        """
+        self._yaw = (self._yaw + yaw_rate * dt) % (2.0 * math.pi)
+        cy, sy = math.cos(self._yaw), math.sin(self._yaw)
+        gain = min(1.0, dt / self.config.airspeed_filter_time)
+        f = self._drag_n
+        f[0] += gain * (cy * e[0] - sy * e[1] - f[0])
+        f[1] += gain * (sy * e[0] + cy * e[1] - f[1])
+        kx, ky = self._drag_per_mass
+        self.monitor_airspeed = math.hypot(f[0] / kx if kx > 0.0 else 0.0,
+                                           f[1] / ky if ky > 0.0 else 0.0)
+        self.monitor_turn = self.monitor_airspeed * abs(yaw_rate)
+
+    def _monitor_allows(self, imu):
+        """Return ``imu`` (rows, H) with the IMU-alone passes the post-latch monitor refuses.
+
+        After the first decision the vehicle flies on a fault-tolerant law that manoeuvres in a
+        spin; the airspeed terms of eqs. (prop_f), (prop_tau), which the model leaves out, then
+        turn with the body at the spin rate (~7 rad/s^2 per m/s of airspeed at 95 rad/s, over
+        3x the ``angular_model_error`` floor per m/s) and no baseline absorbs them
+        (docs/detection.md). So with ESC telemetry a further loss needs the ESC flag on that
+        rotor (a stopped rotor reads ~0 while commanded > 0: decisive), the IMU confirming it;
+        without telemetry the IMU alone may declare only while the body-frame airspeed turns
+        slower than ``monitor_turn_limit`` (:meth:`_track_airspeed`).
+        """
+        if self.decision is None or not imu.any():
+            return imu
+        if self._esc_seen or self.monitor_turn > self.config.monitor_turn_limit:
+            self.monitor_refusals += 1
+            return np.zeros_like(imu)
+        return imu
 
     def _inside_envelope(self, t, buf):
         """Return False (and count, warn once) if the airspeed is outside the model's range.
