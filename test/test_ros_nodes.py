@@ -64,7 +64,8 @@ def running(node, params, probes=1):
             yield (group, *opened)
             assert group.poll() == [], f'{node} exited early: {tail(group, node)}'
         except BaseException:
-            print(f'[{node}] output:', *group.output(node), sep='\n')   # shown on failure
+            print(f'[{node}] on domain {domain_id}, output:', *group.output(node),
+                  sep='\n')                                       # shown on failure
             raise
         finally:
             for probe in opened:
@@ -96,6 +97,20 @@ def diagnostics_count(probe, topic, count, timeout=10.0):
     except TimeoutError as exc:
         raise AssertionError(f'{topic}: the node did not report {count} received message(s) '
                              f'on {DIAGNOSTICS}: {exc}') from None
+
+
+def deliver(probe, topic, sample, count, timeout=10.0):
+    """Publish ``sample`` on best-effort ``topic`` until the node's /diagnostics reports
+    ``count`` messages received there (a writer matches a reader before the reader matches
+    it, so the first samples after discovery can be lost)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        probe.publish(topic, sample)
+        try:
+            return diagnostics_count(probe, topic, count, timeout=2.5)
+        except AssertionError:
+            if time.monotonic() > deadline:
+                raise
 
 
 def hover_odometry(t, pos=(0.0, 0.0, 10.0), yaw_rate=0.0):
@@ -167,7 +182,9 @@ def test_fault_detector_declares_rotor_4_from_a_simulated_stream():
         probe.subscribe(topics.FAULT)
         for name in (topics.ROTOR_COMMAND, topics.IMU, topics.ROTOR_SPEEDS):
             probe.wait_for_subscribers(name, timeout=START_TIMEOUT)
-        sent = {topics.IMU: 0, topics.ROTOR_SPEEDS: 0}
+        deliver(probe, topics.IMU, sim.imu(), 1)          # t = 0, the initial state
+        deliver(probe, topics.ROTOR_SPEEDS, sim.esc_telemetry(), 1)
+        sent = {topics.IMU: 1, topics.ROTOR_SPEEDS: 1}
 
         def publish_samples():
             probe.publish(topics.IMU, sim.imu())
@@ -175,7 +192,6 @@ def test_fault_detector_declares_rotor_4_from_a_simulated_stream():
             sent[topics.IMU] += 1
             sent[topics.ROTOR_SPEEDS] += 1
 
-        publish_samples()                                  # t = 0, the initial state
         while sim.t < STREAM_END - 1e-9:
             t = sim.t
             if t > LEAD:                                   # pace on the heartbeat stamp
@@ -314,8 +330,7 @@ def test_landing_spot_selector_answers_requests_as_the_core_does():
         assert list(gvd.data) == list(want.data), f'{topics.GVD}: cells differ from the core'
         assert {0, 50, 100} == set(gvd.data), f'{topics.GVD}: values {set(gvd.data)}'
 
-        probe.publish(topics.BATTERY, battery)
-        diagnostics_count(probe, topics.BATTERY, 1)
+        deliver(probe, topics.BATTERY, battery, 1)
         probe.publish(topics.TRIM, trim)
         request = signals.PlanRequest(stamp(2.0), start)
         probe.publish(topics.PLAN_REQUEST, request)
@@ -333,8 +348,7 @@ def test_landing_spot_selector_answers_requests_as_the_core_does():
         assert math.isclose(float(ok.values['horizon']), horizon, rel_tol=1e-9), \
             f'{topics.STATUS}: horizon {ok.values["horizon"]}, expected {horizon}'
 
-        probe.publish(topics.BATTERY, signals.BatterySample(3.0, 100.0, 20000.0, 11.1))
-        diagnostics_count(probe, topics.BATTERY, 2)
+        deliver(probe, topics.BATTERY, signals.BatterySample(3.0, 100.0, 20000.0, 11.1), 2)
         second = signals.PlanRequest(stamp(3.5), start)
         probe.publish(topics.PLAN_REQUEST, second)
         try:

@@ -48,7 +48,7 @@ def run(args):
                          wall_timeout=args.wall_timeout, out=os.path.abspath(args.out),
                          domain_id=args.domain_id)
     try:
-        result, report = launch(opts)
+        result, report = launch(opts, handle_signals=True)
     except LaunchError as exc:
         print(f'quad-emergency launch: failed: {exc}')
         return 1

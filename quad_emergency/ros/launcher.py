@@ -8,6 +8,7 @@ child stopped. A child that dies during the flight ends the run with its name an
 """
 
 import os
+import signal
 import threading
 import time
 from dataclasses import dataclass, field
@@ -18,7 +19,7 @@ from ..core import topics
 from ..core.fileio import to_jsonable
 from ..core.topics import (FAULT, LANDING_SPOT, NODES, PATH, SIMULATOR, STATE, STATUS,
                            TOUCHDOWN, TRUTH)
-from .processes import ProcessGroup, python_node_argv
+from .processes import ProcessGroup, install_signal_handlers, python_node_argv
 
 #: Contract topics the launcher records (besides what the FlightRecorder needs).
 RECORDED = (FAULT, LANDING_SPOT, PATH, STATE, STATUS)
@@ -115,8 +116,11 @@ def sample_time(sample, default):
     return default if t is None else t
 
 
-def launch(opts, log=print):
+def launch(opts, log=print, handle_signals=False):
     """Fly ``opts`` through the node graph; return (ScenarioResult, report dict).
+
+    With ``handle_signals`` (the CLI), SIGINT and SIGTERM stop every node and exit with
+    128 + the signal (no orphans); the previous handlers come back at the end.
 
     Raises
     ------
@@ -144,9 +148,12 @@ def launch(opts, log=print):
         domain, lock = reserve_domain_id()
     params = node_parameters(opts)
     error = None
+    previous = {}
     wall0 = time.perf_counter()
     try:
         with ProcessGroup(domain_id=domain) as group, Probe(domain, 'launch_recorder') as probe:
+            if handle_signals:
+                previous = install_signal_handlers(group)
             for topic in recorder.inputs + RECORDED:
                 probe.subscribe(topic, callback=listener)
             for name in NODES:                       # the simulator waits for the others
@@ -170,6 +177,8 @@ def launch(opts, log=print):
     except LaunchError as exc:
         error = str(exc)
     finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
         if lock is not None:
             lock.release()
     if error is not None:

@@ -233,6 +233,8 @@ class SimulatorNode(Node):
         with self._cond:
             while self._command is None or self._command.t < t - _EPS_T or \
                     self._detector_behind(t):
+                if not self.context.ok():
+                    raise ExternalShutdownException()
                 now = time.monotonic()
                 if now - began > self.stall_timeout:
                     raise TimeoutError(f'no rotor command for t = {t:.3f} s within '
@@ -312,7 +314,7 @@ class SimulatorNode(Node):
 def main(args=None):
     """Run the simulator node: construct, wait for the graph, step; exit 1 on a stall."""
     rclpy.init(args=args)
-    node = None
+    node = executor = spinner = None
     code = 0
     try:
         try:
@@ -334,6 +336,9 @@ def main(args=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if executor is not None:
+            executor.shutdown()
+            spinner.join(2.0)
         if node is not None:
             node.write_stats()
             node.destroy_node()
