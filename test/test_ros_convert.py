@@ -230,4 +230,4 @@ def test_every_contract_topic_has_a_converter_and_a_qos_profile():
         assert latched == (row.qos in (topics.LATCHED, topics.EVENTS)), row.name
     assert set(convert.CONVERTERS) == set(topics.BY_NAME)
     assert {row.name for row in topics.TOPICS if row.signal} <= set(SAMPLES) | {
-        topics.ODOM, topics.TRUTH, topics.BATTERY, topics.LANDING_SPOT}
+        topics.ODOM, topics.TRUTH, topics.TRUTH_ROTORS, topics.BATTERY, topics.LANDING_SPOT}
