@@ -981,8 +981,10 @@ class RotorFailureDetector:
         self.airspeed_estimate = None  # [m/s] at the last decision attempt (drag residual)
         self.monitor_airspeed = 0.0    # [m/s] de-rotated, filtered drag airspeed
         self.monitor_turn = 0.0        # [m/s^2] monitor_airspeed x |yaw rate| (monitor gate)
-        self.monitor_refusals = 0      # post-latch samples the IMU alone passed, refused (no
-        #                                ESC flag on the rotor, or above monitor_turn_limit)
+        self.monitor_refusals = 0      # post-latch samples the IMU alone passed, refused
+        #                                (above monitor_turn_limit), or whose screen
+        #                                statistic reached the threshold with telemetry but
+        #                                no ESC flag (the bank is then not run)
         self.history = []              # with record=True: (t, g per set, g_noise per set)
         self.max_statistic = 0.0       # largest g (or its chi^2 bound) of the last sample
         self.peak_statistic = 0.0      # largest max_statistic since the reset
@@ -1315,6 +1317,17 @@ class RotorFailureDetector:
         floor = th.confirm if esc_col is not None else th.detect
         full = self._fill >= bank.size
         run_bank = self.armed
+        if self.decisions and self._esc_seen and esc_col is None:
+            # after the first decision, with telemetry, only a rotor the ESC flags can be
+            # declared: the bank is not run (it costs ~1 ms a sample in the manoeuvring
+            # relaxed hover, where the IMU statistic is high and means nothing)
+            if run_bank:
+                _, chi = bank.whitened(buf)
+                top = float(chi.max())
+                self.max_statistic = top
+                if top >= floor:
+                    self.monitor_refusals += 1
+            return
         if run_bank and self.screen:
             _, chi = bank.whitened(buf)
             if not full:

@@ -14,11 +14,14 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.qos import QoSProfile
 
 from ..core import topics
 from ..core.fileio import to_jsonable
 from ..core.topics import (FAULT, LANDING_SPOT, NODES, PATH, SIMULATOR, STATE, STATUS,
                            TOUCHDOWN, TRUTH)
+from .node import DIAGNOSTICS
 from .processes import ProcessGroup, install_signal_handlers, python_node_argv
 
 #: Contract topics the launcher records (besides what the FlightRecorder needs).
@@ -156,6 +159,7 @@ def launch(opts, log=print, handle_signals=False):
                 previous = install_signal_handlers(group)
             for topic in recorder.inputs + RECORDED:
                 probe.subscribe(topic, callback=listener)
+            probe.subscribe(DIAGNOSTICS, DiagnosticArray, QoSProfile(depth=50))
             for name in NODES:                       # the simulator waits for the others
                 group.start(name, python_node_argv(f'quad_emergency.ros.nodes.{name}', name,
                                                    params[name]))
@@ -173,6 +177,7 @@ def launch(opts, log=print, handle_signals=False):
                                       f'{opts.wall_timeout:g} s (t = {listener.sim_t})')
             probe_counts = {t: len(probe.messages(t, raw=True)) for t in recorder.inputs
                             + RECORDED}
+            node_counts = node_message_counts(probe.messages(DIAGNOSTICS, raw=True))
             codes = group.stop()
     except LaunchError as exc:
         error = str(exc)
@@ -188,7 +193,7 @@ def launch(opts, log=print, handle_signals=False):
         result = _result(scenario, recorder)
         wall = (listener.last_wall or 0.0) - (listener.first_wall or 0.0)
         result.summary = build_summary(result, recorder.context(wall))
-        report = _report(listener, result, obstacle_map, probe_counts, codes,
+        report = _report(listener, result, obstacle_map, probe_counts, node_counts, codes,
                          time.perf_counter() - wall0)
     result.summary.update(report)
     return result, report
@@ -205,7 +210,18 @@ def _result(scenario, recorder):
         fault_declared_at=recorder.declared_at, declared_rotors=recorder.declared)
 
 
-def _report(listener, result, obstacle_map, counts, codes, total_wall):
+def node_message_counts(diagnostics):
+    """Return ``{node: {'received /topic': n, 'published /topic': n, ...}}`` from the last
+    /diagnostics report of each node (the nodes count per topic, ros/node.py)."""
+    out = {}
+    for msg in diagnostics:
+        for status in msg.status:
+            out[status.name] = {kv.key: int(kv.value) for kv in status.values
+                                if kv.value.isdigit()}
+    return out
+
+
+def _report(listener, result, obstacle_map, counts, node_counts, codes, total_wall):
     """Return the launch's own summary keys (spot, path, timings, message counts)."""
     out = {}
     spot = listener.first(LANDING_SPOT)
@@ -236,6 +252,7 @@ def _report(listener, result, obstacle_map, counts, codes, total_wall):
                      for _, sim, s in listener.arrivals.get(topic, ())]
     out['events'].sort(key=lambda e: (e['t'] is None, e['t'] or 0.0))
     out['message_counts'] = counts
+    out['node_message_counts'] = node_counts
     out['exit_codes'] = codes
     out['launch_wall_time'] = total_wall
     return to_jsonable(out)
