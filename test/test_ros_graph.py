@@ -29,7 +29,8 @@ def test_the_graph_lands_on_the_spot_the_in_process_mission_chooses(tmp_path):
     assert np.linalg.norm(touchdown[:2] - spot[:2]) < 1.0
     assert s['min_obstacle_clearance'] > 5.0 and s['touchdown_speed'] <= 2.0
     assert sorted(s['exit_codes']) == sorted(NODES)
-    assert all(code in SIGINT_EXIT_CODES + (130,) for code in s['exit_codes'].values())
+    assert all(code in SIGINT_EXIT_CODES + (130,) for code in s['exit_codes'].values()), \
+        s['exit_codes']
     assert s['path'][0] == pytest.approx(list(START), abs=0.5)
     assert s['timing']['fault_to_path_wall_s'] < 5.0
     # the same scenario in one process: the same spot, touchdown within 1 m

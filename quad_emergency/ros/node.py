@@ -260,7 +260,13 @@ def run_component_node(component_factory, node_name, args=None):
             exit_on_config_error(node_name, exc)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        try:
+            executor.spin()
+        except RuntimeError:
+            # SIGINT shuts the context down while a message may be half taken (rclpy raises
+            # "Unable to convert call argument" from take_message then): a clean stop
+            if node.context.ok():
+                raise
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
