@@ -26,6 +26,7 @@ rejection or a superseded slow sample since the previous report, ERROR after a f
 handler.
 """
 
+import signal
 import threading
 import time
 import traceback
@@ -244,6 +245,17 @@ class ComponentNode(Node):
         return super().destroy_node()
 
 
+def ignore_python_sigint():
+    """Leave SIGINT to rclpy: call before ``rclpy.init``.
+
+    rclpy's handler shuts the context down (the executor then ends with
+    ExternalShutdownException) and chains to the handler it found; a Python-level handler
+    raising there (KeyboardInterrupt, SystemExit) can land inside a C++ call such as
+    ``take_message`` and surface as a RuntimeError with exit code 1 instead of a clean stop.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def run_component_node(component_factory, node_name, args=None):
     """Run a :class:`ComponentNode` until shutdown: the ``main(args=None)`` of a node module.
 
@@ -251,6 +263,7 @@ def run_component_node(component_factory, node_name, args=None):
     shutdown ends it quietly; the node is destroyed and rclpy shut down in any case. A
     configuration error during construction prints one line and exits with code 2.
     """
+    ignore_python_sigint()
     rclpy.init(args=args)
     node = None
     try:
@@ -260,13 +273,7 @@ def run_component_node(component_factory, node_name, args=None):
             exit_on_config_error(node_name, exc)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        try:
-            executor.spin()
-        except RuntimeError:
-            # SIGINT shuts the context down while a message may be half taken (rclpy raises
-            # "Unable to convert call argument" from take_message then): a clean stop
-            if node.context.ok():
-                raise
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -42,7 +42,7 @@ from ...core.sim import Simulator, sim_config_from_mapping
 from ...core.topics import (BY_NAME, CLOCK, FAULT, ODOM, ROTOR_COMMAND, SIMULATOR, TOUCHDOWN,
                             TRUTH)
 from .. import convert
-from ..node import CONFIG_ERRORS
+from ..node import CONFIG_ERRORS, ignore_python_sigint
 from ..params import (ParameterError, declare_checked, declare_from_yaml, exit_on_config_error,
                       read_yaml_parameters, reject_unknown_parameters)
 from ..qos import profile
@@ -259,6 +259,8 @@ class SimulatorNode(Node):
         k = 0
         end = math.inf
         while comp.t < end - _EPS_T:
+            if not self.context.ok():
+                raise ExternalShutdownException()
             t_k = t0 + k * self.period
             if self.mode == 'lockstep':
                 cmd, arrived = self._await_command(t_k)
@@ -313,6 +315,7 @@ class SimulatorNode(Node):
 
 def main(args=None):
     """Run the simulator node: construct, wait for the graph, step; exit 1 on a stall."""
+    ignore_python_sigint()
     rclpy.init(args=args)
     node = executor = spinner = None
     code = 0
@@ -330,6 +333,10 @@ def main(args=None):
         except TimeoutError as exc:
             print(f'{SIMULATOR}: error: {exc}', file=sys.stderr, flush=True)
             code = 1
+        except Exception:               # noqa: BLE001 - a publish racing the SIGINT shutdown
+            if node.context.ok():
+                raise
+            raise ExternalShutdownException() from None
         node.write_stats()
         if code == 0:
             spinner.join()          # idle until shut down (SIGINT)
