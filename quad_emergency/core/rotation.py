@@ -2,7 +2,7 @@
 and rotate body FLU vectors into the world ENU frame: ``v_w = R(q) v_b``.
 
 ROS messages (geometry_msgs/Quaternion) order the components x, y, z, w: convert only at the
-ROS boundary (``quad_emergency.nodes.convert``).
+ROS boundary (``quad_emergency.ros.convert``).
 """
 
 import math
