@@ -46,6 +46,14 @@ def _localhost_discovery(monkeypatch):
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
 
+def expect(probe, topic, predicate=None, timeout=10.0, what=''):
+    """Return the first sample on ``topic`` matching ``predicate``; fail naming the topic."""
+    try:
+        return probe.wait_for(topic, predicate, timeout=timeout)
+    except TimeoutError as exc:
+        raise AssertionError(f'{what or topic}: {exc}') from None
+
+
 @contextlib.contextmanager
 def running(node, params, probes=1):
     """Yield (group, probe, ...) with node ``node`` started on a domain of its own.
@@ -207,10 +215,8 @@ def test_fault_detector_declares_rotor_4_from_a_simulated_stream():
                 publish_samples()
         probe.publish(topics.ROTOR_COMMAND, signals.RotorSpeeds(stamp(sim.t), hover))
 
-        try:
-            declared = probe.wait_for(topics.FAULT, lambda s: s.fault, timeout=10.0)
-        except TimeoutError as exc:
-            raise AssertionError(f'{topics.FAULT}: no declaration: {exc}') from None
+        declared = expect(probe, topics.FAULT, lambda s: s.fault, timeout=10.0,
+                          what=f'{topics.FAULT}: no declaration')
         assert declared.failed_rotors == (4,), f'{topics.FAULT}: {declared}'
         assert FAILURE_TIME <= declared.detected_at <= FAILURE_TIME + 0.03, \
             f'{topics.FAULT}: detected_at {declared.detected_at} s, failure at {FAILURE_TIME} s'
@@ -268,11 +274,8 @@ def test_trim_controller_commands_on_each_tick_and_switches_to_the_relaxed_hover
 
         at = nominal[-1].t                    # declared at the last odometry's stamp
         probe.publish(topics.FAULT, signals.FaultStatus(at, (4,), 0.99, at, at))
-        try:
-            trim = probe.wait_for(topics.TRIM, timeout=10.0)
-        except TimeoutError as exc:
-            raise AssertionError(f'{topics.TRIM}: no trim after the declaration: {exc}') \
-                from None
+        trim = expect(probe, topics.TRIM, timeout=10.0,
+                      what=f'{topics.TRIM}: no trim after the declaration')
         assert trim.failed_rotors == (4,) and trim.feasible, f'{topics.TRIM}: {trim}'
         assert trim.t == at, f'{topics.TRIM}: stamp {trim.t}, declared at {at}'
         assert abs(trim.yaw_rate - (-95.0)) < 2.0, f'{topics.TRIM}: yaw rate {trim.yaw_rate}'
@@ -334,11 +337,8 @@ def test_landing_spot_selector_answers_requests_as_the_core_does():
         probe.publish(topics.TRIM, trim)
         request = signals.PlanRequest(stamp(2.0), start)
         probe.publish(topics.PLAN_REQUEST, request)
-        try:
-            spot = probe.wait_for(topics.LANDING_SPOT, lambda s: s.request_t == request.t,
-                                  timeout=15.0)
-        except TimeoutError as exc:
-            raise AssertionError(f'{topics.LANDING_SPOT}: no answer: {exc}') from None
+        spot = expect(probe, topics.LANDING_SPOT, lambda s: s.request_t == request.t, timeout=15.0,
+                      what=f'{topics.LANDING_SPOT}: no answer')
         assert spot.spot_w[2] == 0.0, f'{topics.LANDING_SPOT}: z = {spot.spot_w[2]}'
         np.testing.assert_allclose(spot.spot_w, expected.spot_w, atol=1e-9,
                                    err_msg=f'{topics.LANDING_SPOT}: not the core\'s spot')
@@ -351,12 +351,8 @@ def test_landing_spot_selector_answers_requests_as_the_core_does():
         deliver(probe, topics.BATTERY, signals.BatterySample(3.0, 100.0, 20000.0, 11.1), 2)
         second = signals.PlanRequest(stamp(3.5), start)
         probe.publish(topics.PLAN_REQUEST, second)
-        try:
-            refused = probe.wait_for(topics.STATUS, lambda s: s.request_t == second.t,
-                                     timeout=15.0)
-        except TimeoutError as exc:
-            raise AssertionError(f'{topics.STATUS}: no answer to the second request: {exc}') \
-                from None
+        refused = expect(probe, topics.STATUS, lambda s: s.request_t == second.t, timeout=15.0,
+                         what=f'{topics.STATUS}: no answer to the second request')
         assert (refused.source, refused.level, refused.code) == \
             (topics.SELECTOR, signals.ERROR, 'insufficient_energy'), f'{topics.STATUS}: {refused}'
         assert group.poll() == [], tail(group, topics.SELECTOR)
@@ -377,11 +373,8 @@ def test_rrt_planner_paths_miss_the_obstacles():
         probe.publish(topics.PLAN_REQUEST, request)
         probe.publish(topics.LANDING_SPOT,
                       signals.LandingSpotSample(request.t, request.t, goal))
-        try:
-            path = probe.wait_for(topics.PATH, lambda s: s.request_t == request.t,
-                                  timeout=20.0)
-        except TimeoutError as exc:
-            raise AssertionError(f'{topics.PATH}: no path: {exc}') from None
+        path = expect(probe, topics.PATH, lambda s: s.request_t == request.t, timeout=20.0,
+                      what=f'{topics.PATH}: no path')
         points = path.points
         assert len(points) >= 3, f'{topics.PATH}: {points}'
         np.testing.assert_allclose(points[0], start, atol=1e-9,
@@ -400,12 +393,8 @@ def test_rrt_planner_paths_miss_the_obstacles():
         inside = signals.PlanRequest(stamp(3.0), np.array([50.0, 50.0, 15.0]))
         probe.publish(topics.PLAN_REQUEST, inside)
         probe.publish(topics.LANDING_SPOT, signals.LandingSpotSample(inside.t, inside.t, goal))
-        try:
-            refused = probe.wait_for(topics.STATUS, lambda s: s.request_t == inside.t,
-                                     timeout=20.0)
-        except TimeoutError as exc:
-            raise AssertionError(f'{topics.STATUS}: no answer to a start in the box: {exc}') \
-                from None
+        refused = expect(probe, topics.STATUS, lambda s: s.request_t == inside.t, timeout=20.0,
+                         what=f'{topics.STATUS}: no answer to a start in the box')
         assert (refused.source, refused.level, refused.code) == \
             (topics.PLANNER, signals.ERROR, PlanCode.START_IN_OBSTACLE.value), \
             f'{topics.STATUS}: {refused}'
@@ -443,11 +432,8 @@ def test_emergency_guidance_holds_stabilizes_and_follows_the_path():
 
         at = stamp(1.05)
         probe.publish(topics.FAULT, signals.FaultStatus(at, (4,), 0.99, at, at))
-        try:
-            request = probe.wait_for(topics.PLAN_REQUEST, timeout=10.0)
-        except TimeoutError as exc:
-            raise AssertionError(f'{topics.PLAN_REQUEST}: none after the fault: {exc}') \
-                from None
+        request = expect(probe, topics.PLAN_REQUEST, timeout=10.0,
+                         what=f'{topics.PLAN_REQUEST}: none after the fault')
         assert request.t == at, f'{topics.PLAN_REQUEST}: stamp {request.t}, declared at {at}'
         np.testing.assert_allclose(request.start_w, here, atol=1e-12,
                                    err_msg=f'{topics.PLAN_REQUEST}: not from the odometry')
@@ -470,10 +456,8 @@ def test_emergency_guidance_holds_stabilizes_and_follows_the_path():
             f'{topics.STATE}: {probe.messages(topics.STATE)}'
         t_follow = round(at + hold_min + 0.05, 9)
         odom(t_follow, spin)
-        try:
-            probe.wait_for(topics.STATE, lambda s: s.phase == 'follow', timeout=10.0)
-        except TimeoutError as exc:
-            raise AssertionError(f'{topics.STATE}: no follow after hold_min: {exc}') from None
+        expect(probe, topics.STATE, lambda s: s.phase == 'follow', timeout=10.0,
+               what=f'{topics.STATE}: no follow after hold_min')
         along = path_points[1] - path_points[0]
         along /= np.linalg.norm(along)
         progress = []
@@ -514,11 +498,8 @@ def test_simulator_lockstep_hovers_and_waits_for_commands():
         second.subscribe(topics.ODOM)                 # the guidance's odometry subscription
         probe.wait_for_subscribers(topics.ROTOR_COMMAND, timeout=START_TIMEOUT)
 
-        try:
-            probe.wait_for(topics.ODOM, lambda s: s.t >= 0.5, timeout=30.0)
-        except TimeoutError as exc:
-            raise AssertionError(f'{topics.ODOM}: the simulator did not reach 0.5 s: {exc}') \
-                from None
+        expect(probe, topics.ODOM, lambda s: s.t >= 0.5, timeout=30.0,
+               what=f'{topics.ODOM}: the simulator did not reach 0.5 s')
         odometry = [s for s in probe.messages(topics.ODOM) if s.t <= 0.5]
         z = np.array([s.pos_w[2] for s in odometry])
         assert len(odometry) >= 200 and np.all(np.abs(z - 10.0) < 0.1), \
