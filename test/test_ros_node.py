@@ -8,11 +8,16 @@ import os
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.signals import SignalHandlerOptions
 
 from quad_emergency.core import signals, topics
 from quad_emergency.ros.convert import to_msg
 from quad_emergency.ros.domain import reserve_domain_id
-from quad_emergency.ros.node import DIAGNOSTICS
+from quad_emergency.ros.node import DIAGNOSTICS, spin_until_shutdown
 from quad_emergency.ros.probe import Probe
 from quad_emergency.ros.processes import SIGINT_EXIT_CODES, ProcessGroup, python_node_argv
 
@@ -103,3 +108,34 @@ def test_a_bad_parameter_exits_2_with_one_line(params, message):
         lines = group.output('doubler')
     assert len(lines) == 1 and lines[0].startswith('doubler: configuration error: '), lines
     assert message in lines[0]
+
+
+class _ShutdownMidSpin(SingleThreadedExecutor):
+    """An executor whose spin hits the shutdown race: the context is shut down after the
+    ``ok()`` check, so building the wait set fails with RCLError (CI, 2026-12-15)."""
+
+    def __init__(self, context, shut_down):
+        super().__init__(context=context)
+        self.shut_down = shut_down
+
+    def spin(self):
+        if self.shut_down:
+            self.context.try_shutdown()
+        with self.context.handle:
+            _rclpy.WaitSet(0, 0, 0, 0, 0, 0, self.context.handle)
+        raise RuntimeError('a real failure while the context is ok')
+
+
+@pytest.mark.parametrize('shut_down', [True, False])
+def test_spin_until_shutdown_ends_quietly_only_when_the_context_was_shut_down(shut_down):
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        executor = _ShutdownMidSpin(context, shut_down)
+        if shut_down:
+            spin_until_shutdown(executor)
+        else:
+            with pytest.raises(RuntimeError, match='real failure'):
+                spin_until_shutdown(executor)
+    finally:
+        context.try_shutdown()

@@ -256,6 +256,25 @@ def ignore_python_sigint():
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def spin_until_shutdown(executor, context=None):
+    """Spin ``executor`` until its context shuts down; return quietly when it does.
+
+    A shutdown (rclpy's SIGINT handler, ``try_shutdown``) can land between the executor's
+    ``context.ok()`` check and its wait-set construction, which then raises ``RCLError``
+    ("the given context is not valid") rather than ``ExternalShutdownException``. Any
+    exception raised once the context is no longer ok is that race and ends the spin; one
+    raised while the context is still ok is a real failure and propagates.
+    """
+    context = context if context is not None else executor.context
+    try:
+        executor.spin()
+    except ExternalShutdownException:
+        pass
+    except Exception:                  # noqa: BLE001 - re-raised unless it is the shutdown race
+        if context.ok():
+            raise
+
+
 def run_component_node(component_factory, node_name, args=None):
     """Run a :class:`ComponentNode` until shutdown: the ``main(args=None)`` of a node module.
 
@@ -273,7 +292,7 @@ def run_component_node(component_factory, node_name, args=None):
             exit_on_config_error(node_name, exc)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        executor.spin()
+        spin_until_shutdown(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

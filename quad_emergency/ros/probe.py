@@ -16,12 +16,13 @@ import time
 
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.signals import SignalHandlerOptions
 
 from . import convert
+from .node import spin_until_shutdown
 from .qos import profile
 
 _POLL = 0.02   # s, re-check interval of the discovery waits
@@ -66,10 +67,7 @@ class Probe:
         self._thread.start()
 
     def _spin(self):
-        try:
-            self.executor.spin()
-        except ExternalShutdownException:
-            pass
+        spin_until_shutdown(self.executor, self.context)
 
     def subscribe(self, topic, msg_type=None, qos=None, callback=None):
         """Record ``topic`` (contract type and QoS unless given; required for other topics).

@@ -42,7 +42,7 @@ from ...core.sim import Simulator, sim_config_from_mapping
 from ...core.topics import (BY_NAME, CLOCK, FAULT, ODOM, ROTOR_COMMAND, SIMULATOR, TOUCHDOWN,
                             TRUTH)
 from .. import convert
-from ..node import CONFIG_ERRORS, ignore_python_sigint
+from ..node import CONFIG_ERRORS, ignore_python_sigint, spin_until_shutdown
 from ..params import (ParameterError, declare_checked, declare_from_yaml, exit_on_config_error,
                       read_yaml_parameters, reject_unknown_parameters)
 from ..qos import profile
@@ -326,7 +326,8 @@ def main(args=None):
             exit_on_config_error(SIMULATOR, exc)
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        spinner = threading.Thread(target=executor.spin, daemon=True, name='simulator-spin')
+        spinner = threading.Thread(target=spin_until_shutdown, args=(executor,), daemon=True,
+                                   name='simulator-spin')
         spinner.start()
         try:
             node.run()
