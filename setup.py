@@ -30,14 +30,14 @@ setup(
     ] + _tree('config') + _tree('maps'),
     python_requires='>=3.10',
     install_requires=['setuptools', 'numpy', 'scipy', 'control>=0.10', 'ompl>=2.0',
-                      'pyyaml', 'matplotlib'],
+                      'numba>=0.60', 'pyyaml', 'matplotlib'],
     extras_require={
         # PyPI wheels of ROS 2 Jazzy; leave out when a system ROS install provides rclpy.
         'ros': ['ros-jazzy-rclpy', 'ros-jazzy-common-interfaces',
                 'ros-jazzy-rmw-fastrtps-cpp'],
         'test': ['pytest', 'flake8', 'hypothesis', 'colcon-core', 'colcon-ros'],
     },
-    zip_safe=True,
+    zip_safe=False,      # numba caches compiled kernels next to their source
     maintainer='quad_emergency developers',
     maintainer_email='dev@quad-emergency.invalid',
     description='Emergency landing of a quadcopter after a rotor failure.',

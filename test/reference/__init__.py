@@ -1,0 +1,1 @@
+"""Stored reference trajectories of the closed loop (see trajectories.py)."""
