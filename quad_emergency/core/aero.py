@@ -36,16 +36,19 @@ is outside the model (conventions.md). The same holds for a rotor that runs but 
 thrust (the omega -> 0 artefact); a real propeller there makes little or negative thrust.
 """
 
-import math
-
 import numpy as np
+
+from .kernels import rotor as _k
+from .kernels.params import pack_vehicle
+
+_ONES = np.ones(4)
 
 
 class RotorModel:
     """Eqs. (prop_f), (prop_tau), reaction moment and eq. (motor_power) for the four rotors.
 
-    Written with plain floats, not numpy: the simulator evaluates it four times per RK4 step and
-    numpy's per-call overhead on 4-element arrays made it 17x slower (docs/benchmarks.md).
+    A front-end over the compiled kernels of :mod:`.kernels.rotor` (the one implementation):
+    it converts sequences to arrays and the results back to tuples.
 
     Parameters
     ----------
@@ -54,6 +57,7 @@ class RotorModel:
 
     def __init__(self, vehicle):
         self.vehicle = vehicle
+        self.vp = pack_vehicle(vehicle)                    # kernel parameter vector
         self.k = vehicle.bet_constant                      # rho_a c C_L [kg/m^2]
         self.r3 = vehicle.blade_radius ** 3 / 3.0          # R^3 / 3 [m^3]
         self.r_half = vehicle.blade_radius / 2.0           # R / 2 [m]
@@ -61,6 +65,7 @@ class RotorModel:
         self.spin = tuple(float(s) for s in vehicle.spin)
         self.pos = tuple(tuple(float(c) for c in p) for p in vehicle.rotor_pos_b)
         self.axis = tuple(tuple(float(c) for c in a) for a in vehicle.thrust_axis_b)
+        self._out = np.zeros(10)
 
     def wrench(self, rotor_speed, omega_b, v_air_b=(0.0, 0.0, 0.0), efficiency=None):
         """Return the rotors' force and moment on the body and each rotor's thrust.
@@ -86,48 +91,18 @@ class RotorModel:
         thrust : list of 4 floats
             Thrust magnitudes f_i [N].
         """
-        p, q, r = omega_b
-        vx, vy = v_air_b[0], v_air_b[1]
-        k, r3, r_half, k_tau = self.k, self.r3, self.r_half, self.k_tau
-        fx = fy = fz = tx = ty = tz = 0.0
-        thrust = [0.0, 0.0, 0.0, 0.0]
-        for i in range(4):
-            w = rotor_speed[i]
-            s = self.spin[i]
-            if s * w <= 0.0 or s * (w + r) <= 0.0:   # stopped, or not turning forward
-                continue                             # through the air: no thrust, no moment
-            px, py, _ = self.pos[i]
-            ux = vx - r * py         # edgewise hub velocity (v_air + omega x p)_xy, p_z = 0
-            uy = vy + r * px
-            big = w + r              # rotor speed relative to the air
-            f = k * (r3 * big * big + r_half * (ux * ux + uy * uy))     # eq. (prop_f)
-            c = k * r3 * big         # tau_p = -c u_xy                    eq. (prop_tau)
-            if efficiency is not None:
-                f *= efficiency[i]
-                c *= efficiency[i]
-            thrust[i] = f
-            ax, ay, az = self.axis[i]
-            fxi, fyi, fzi = f * ax, f * ay, f * az
-            fx += fxi
-            fy += fyi
-            fz += fzi
-            tx += py * fzi - c * ux                       # (p x f)_x + tau_p,x
-            ty += -px * fzi - c * uy                      # (p x f)_y + tau_p,y
-            tz += px * fyi - py * fxi - s * k_tau * f     # (p x f)_z + reaction
-        return (fx, fy, fz), (tx, ty, tz), thrust
+        out = self._out
+        eff = _ONES if efficiency is None else np.asarray(efficiency, dtype=float)
+        _k.wrench(self.vp, np.asarray(rotor_speed, dtype=float), float(omega_b[2]),
+                  float(v_air_b[0]), float(v_air_b[1]), eff, out)
+        values = out.tolist()
+        return tuple(values[0:3]), tuple(values[3:6]), values[6:10]
 
     def moment_p(self, rotor_speed, omega_b, v_air_b=(0.0, 0.0, 0.0)):
         """Return each rotor's asymmetric-lift moment tau_p,i, shape (4, 3) [N m; body FLU]."""
-        r = omega_b[2]
         out = np.zeros((4, 3))
-        for i in range(4):
-            w = rotor_speed[i]
-            if self.spin[i] * w <= 0.0 or self.spin[i] * (w + r) <= 0.0:
-                continue
-            px, py, _ = self.pos[i]
-            c = self.k * self.r3 * (w + r)
-            out[i, 0] = -c * (v_air_b[0] - r * py)
-            out[i, 1] = -c * (v_air_b[1] + r * px)
+        _k.moment_p(self.vp, np.asarray(rotor_speed, dtype=float), float(omega_b[2]),
+                    float(v_air_b[0]), float(v_air_b[1]), out)
         return out
 
     def power(self, rotor_speed, thrust):
@@ -141,9 +116,17 @@ class RotorModel:
         the rotor's design direction (``spin * omega > 0``). Returns 0.0 where no running speed
         makes that little thrust (the freestream terms alone exceed it) or ``thrust <= 0``.
         """
-        rest = thrust / self.k - self.r_half * uxy_sq
-        if thrust <= 0.0 or rest <= 0.0:
-            return 0.0
-        s = self.spin[i]
-        omega = s * math.sqrt(rest / self.r3) - yaw_rate
-        return omega if s * omega > 0.0 else 0.0
+        return _k.speed_for_thrust(self.vp, float(thrust), int(i), float(yaw_rate),
+                                   float(uxy_sq))
+
+    def max_thrust(self, i, max_speed, yaw_rate, uxy_sq):
+        """Return rotor ``i``'s thrust [N] at ``|omega| = max_speed``, eq. (prop_f)."""
+        return _k.max_thrust(self.vp, int(i), float(max_speed), float(yaw_rate),
+                             float(uxy_sq))
+
+    def hub_air_speed_sq(self, omega_b, v_air_b):
+        """Return ``|u_i,xy|^2`` for the four hubs [m^2/s^2] (list of 4)."""
+        out = np.zeros(4)
+        _k.hub_air_speed_sq(self.vp, float(omega_b[2]), float(v_air_b[0]), float(v_air_b[1]),
+                            out)
+        return out.tolist()

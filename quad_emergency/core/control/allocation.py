@@ -39,19 +39,12 @@ def wrench_matrix(vehicle):
 
 def hub_air_speed_sq(rotors, omega_b, v_air_b):
     """Return |u_i,xy|^2 for the four hubs [m^2/s^2] (edgewise air speed, see aero.py)."""
-    r = omega_b[2]
-    out = []
-    for px, py, _ in rotors.pos:
-        ux = v_air_b[0] - r * py
-        uy = v_air_b[1] + r * px
-        out.append(ux * ux + uy * uy)
-    return out
+    return rotors.hub_air_speed_sq(omega_b, v_air_b)
 
 
 def max_thrust(rotors, i, max_speed, yaw_rate, uxy_sq):
     """Return the thrust [N] of rotor ``i`` (0-based) at ``|omega| = max_speed``, eq. (prop_f)."""
-    big = rotors.spin[i] * max_speed + yaw_rate
-    return rotors.k * (rotors.r3 * big * big + rotors.r_half * uxy_sq)
+    return rotors.max_thrust(i, max_speed, yaw_rate, uxy_sq)
 
 
 def speeds_for_thrusts(rotors, thrusts, omega_b, v_air_b, max_speed, active=(True,) * 4):
