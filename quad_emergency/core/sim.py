@@ -37,6 +37,8 @@ import os
 import numpy as np
 
 from .dynamics import STATE_SIZE, QuadrotorModel, make_state
+from .kernels import plant as _plant
+from .kernels import rigid_body as _rb
 from .fileio import ConfigError, Fields, load_yaml_mapping, replace_from_mapping
 from .signals import BatterySample, ImuSample, OdometrySample, RotorSpeeds
 
@@ -206,9 +208,9 @@ class _Normals:
         self._rows, self._i = [], 0
 
     def next(self):
-        """Return the next row (a list of ``width`` floats)."""
+        """Return the next row (an ndarray of ``width`` floats; do not modify)."""
         if self._i == len(self._rows):
-            self._rows = self._rng.standard_normal((self._block, self._width)).tolist()
+            self._rows = self._rng.standard_normal((self._block, self._width))
             self._i = 0
         row = self._rows[self._i]
         self._i += 1
@@ -228,6 +230,9 @@ class _Ticker:
         j = math.floor((t - self._t0) / self._period + 1e-6) + 1
         self._next = self._t0 + j * self._period
         return True
+
+
+_EMPTY = np.zeros(4)
 
 
 class Simulator:
@@ -250,6 +255,10 @@ class Simulator:
         self.vehicle = vehicle
         self.config = config or SimConfig()
         self.model = QuadrotorModel(vehicle)
+        self._vp = self.model.vp
+        c = self.config
+        self._gyro_bias, self._accel_bias = np.array(c.gyro_bias), np.array(c.accel_bias)
+        self._no_bias = np.zeros(4)
         rng = rng if rng is not None else np.random.default_rng(self.config.seed)
         gyro, accel, odom, esc, wind = rng.spawn(5)
         self._noise_imu = _Normals(gyro, 3), _Normals(accel, 3)
@@ -268,11 +277,14 @@ class Simulator:
         if x.shape != (STATE_SIZE,) or not np.all(np.isfinite(x)):
             raise ValueError(f'state must be {STATE_SIZE} finite floats, got {x.tolist()!r}')
         c = self.config
-        self._s = x.tolist()
+        self._s = x.copy()
         self._t = float(t0)
         self._t_base, self._n_base = float(t0), 0    # t = t_base + n dt: no drift in sums
-        self._cmd = tuple(self._s[13:17])
+        self._cmd = self._s[13:17].copy()
         self._eff = (1.0, 1.0, 1.0, 1.0)
+        self._eff_a = np.ones(4)
+        self._running = np.ones(4)
+        self._sf = np.empty(3)
         self._stopped = frozenset()
         self._events = []
         self._applied = []
@@ -284,7 +296,7 @@ class Simulator:
         if any(c.turbulence_std):
             first = self._noise_wind.next()    # stationary start of the Gauss-Markov process
             self._turb = [sd * n for sd, n in zip(c.turbulence_std, first)]
-        self._wind = self._wind_at(self._t)
+        self._set_wind(self._wind_at(self._t))
         self._wind_varies = any(c.turbulence_std) or any(c.gust_amplitude)
         self._ticks = {name: _Ticker(self._t, rate) for name, rate in (
             ('imu', c.imu_rate), ('odom', c.odometry_rate), ('esc', c.esc_rate))}
@@ -299,25 +311,26 @@ class Simulator:
     @property
     def state(self):
         """Return a copy of the truth state, ndarray (17,) (layout of :mod:`.dynamics`)."""
-        return np.array(self._s)
+        return self._s.copy()
 
     @property
     def state_floats(self):
-        """Return the truth state as the simulator's own list of 17 floats (do not modify).
+        """Return the truth state, the simulator's own ndarray (17,) (do not modify).
 
-        The fast read for a loop that runs every step; :attr:`state` is the safe copy.
+        The fast read for a loop that runs every step (a step replaces the array, it never
+        writes into it); :attr:`state` is the safe copy.
         """
         return self._s
 
     @property
     def rotor_speeds(self):
         """Return the true signed rotor speeds [rad/s] (tuple of 4)."""
-        return tuple(self._s[13:17])
+        return tuple(self._s[13:17].tolist())
 
     @property
     def rotor_command(self):
         """Return the command the motors follow after clipping and failures [rad/s]."""
-        return self._cmd
+        return tuple(self._cmd.tolist())
 
     @property
     def wind_w(self):
@@ -382,13 +395,16 @@ class Simulator:
         decay = event.decay or self.config.failure_decay
         if event.complete:
             self._stopped = self._stopped | frozenset(event.rotors)
+            for k in event.rotors:
+                self._running[k - 1] = 0.0
             if decay == 'instant':
-                self._s = list(self._s)        # samples already taken keep the old list
+                self._s = self._s.copy()        # samples already taken keep the old array
                 for k in event.rotors:
                     self._s[12 + k] = 0.0
         else:
             self._eff = tuple(e * event.efficiency if (i + 1) in event.rotors else e
                               for i, e in enumerate(self._eff))
+            self._eff_a = np.array(self._eff)
         self._applied.append(replace(event, t=self._t, decay=decay))
 
     # -- stepping ---------------------------------------------------------------------------------
@@ -397,15 +413,12 @@ class Simulator:
 
         Stopped rotors get 0. ``rotor_cmd`` is 4 signed speeds [rad/s] (NaN counts as 0).
         """
-        if hasattr(rotor_cmd, 'tolist'):
-            rotor_cmd = rotor_cmd.tolist()      # numpy scalars would slow the whole step
-        wmax = self.vehicle.max_rotor_speed
-        out = []
-        for c, s, k in zip(rotor_cmd, self.model.rotors.spin, (1, 2, 3, 4)):
-            c = s * float(c)
-            out.append(s * (c if c < wmax else wmax) if c > 0.0 and k not in self._stopped
-                       else 0.0)
-        return tuple(out)
+        return tuple(self._limit(rotor_cmd).tolist())
+
+    def _limit(self, rotor_cmd):
+        out = np.empty(4)
+        _plant.limit_command(self._vp, np.asarray(rotor_cmd, dtype=float), self._running, out)
+        return out
 
     def step(self, rotor_cmd, dt=None):
         """Advance by one RK4 step of ``dt`` [s] (default ``config.dt``) holding ``rotor_cmd``.
@@ -427,15 +440,12 @@ class Simulator:
         while self._events and self._events[0].t <= self._t + _EPS_T:
             self._apply(self._events.pop(0))
         if self._energy >= self.config.battery_energy:
-            rotor_cmd = (0.0, 0.0, 0.0, 0.0)        # the battery is empty: every motor stops
-        self._cmd = cmd = self.limit_command(rotor_cmd)
+            rotor_cmd = _EMPTY                       # the battery is empty: every motor stops
+        self._cmd = cmd = self._limit(rotor_cmd)
         s = self._s
-        s_new, _, energy = self.model.rk4(s, dt, cmd, self._wind, self._eff)
-        if 0.0 in cmd:      # a motor told 0 stops (ESC cut-off) instead of decaying forever
-            stop = self.config.motor_stop_speed
-            for i in (13, 14, 15, 16):
-                if cmd[i - 13] == 0.0 and -stop < s_new[i] < stop:
-                    s_new[i] = 0.0
+        s_new = np.empty(STATE_SIZE)
+        energy = _plant.step(self._vp, s, dt, cmd, self._wind_a, self._eff_a,
+                             self.config.motor_stop_speed, s_new, self._sf)
         if self._touchdown is None:
             if s_new[2] <= self.config.ground_height and s_new[5] < 0.0:
                 s_new = self._contact(s, s_new, dt)
@@ -454,7 +464,7 @@ class Simulator:
             self._t = self._t_base
         self._steps += 1
         if self._wind_varies:
-            self._wind = self._wind_at(self._t, dt)
+            self._set_wind(self._wind_at(self._t, dt))
         self._sample_sensors()
         return self._t
 
@@ -484,18 +494,21 @@ class Simulator:
             if dz >= 0.0:
                 break
             a = min(max(a - z / dz, 0.0), 1.0)
-        at = [u + a * (v - u) for u, v in zip(s, s_new)]
-        self._touchdown = Touchdown(self._t + a * dt, (at[0], at[1], g), tuple(at[3:6]))
-        rest = list(s_new)
-        rest[0:3] = [at[0], at[1], g]
-        rest[3:6] = [0.0, 0.0, 0.0]
-        rest[6:10] = at[6:10]
-        norm = math.sqrt(sum(c * c for c in rest[6:10]))
-        rest[6:10] = [c / norm for c in rest[6:10]]
-        rest[10:13] = [0.0, 0.0, 0.0]
+        at = s + a * (s_new - s)
+        self._touchdown = Touchdown(self._t + a * dt, (float(at[0]), float(at[1]), g),
+                                    tuple(at[3:6].tolist()))
+        rest = s_new.copy()
+        rest[0:3] = (at[0], at[1], g)
+        rest[3:6] = 0.0
+        rest[6:10] = at[6:10] / math.sqrt(float(at[6:10] @ at[6:10]))
+        rest[10:13] = 0.0
         return rest
 
     # -- wind -------------------------------------------------------------------------------------
+    def _set_wind(self, wind_w):
+        self._wind = wind_w
+        self._wind_a = np.array(wind_w)
+
     def _wind_at(self, t, dt=0.0):
         """Return the wind at ``t`` after advancing the turbulence by ``dt`` [m/s; world ENU]."""
         c = self.config
@@ -522,7 +535,7 @@ class Simulator:
         noisy = self.config.noise
         if ticks['imu'].due(t):
             rows = (self._noise_imu[0].next(), self._noise_imu[1].next()) if noisy else None
-            self._imu = (t, s, self._wind, self._eff, rows, self._touchdown is not None)
+            self._imu = (t, s, self._wind_a, self._eff_a, rows, self._touchdown is not None)
         if ticks['odom'].due(t):
             self._odom = (t, s, self._noise_odom.next() if noisy else None)
         if ticks['esc'].due(t):
@@ -549,24 +562,22 @@ class Simulator:
         if isinstance(rec, ImuSample):
             return rec
         t, s, wind, eff, rows, grounded = rec
+        sf = np.empty(3)
         if grounded:      # at rest: the ground carries the weight
-            qw, qx, qy, qz = s[6:10]
+            qw, qx, qy, qz = s[6:10].tolist()
             g = self.vehicle.gravity
-            sf = (2.0 * (qx * qz - qw * qy) * g, 2.0 * (qy * qz + qw * qx) * g,
-                  (1.0 - 2.0 * (qx * qx + qy * qy)) * g)
+            sf[:] = (2.0 * (qx * qz - qw * qy) * g, 2.0 * (qy * qz + qw * qx) * g,
+                     (1.0 - 2.0 * (qx * qx + qy * qy)) * g)
         else:
-            sf = self.model.specific_force(s, wind, eff)
+            _rb.specific_force(self._vp, s, wind, eff, sf)
         if rows is None:
-            v = np.array(s[10:13] + list(sf))
+            gyro, accel = s[10:13].copy(), sf
         else:
             c = self.config
-            (g0, g1, g2), (a0, a1, a2) = c.gyro_bias, c.accel_bias
-            sg, sa = c.gyro_noise, c.accel_noise
-            ng, na = rows
-            v = np.array((s[10] + g0 + sg * ng[0], s[11] + g1 + sg * ng[1],
-                          s[12] + g2 + sg * ng[2], sf[0] + a0 + sa * na[0],
-                          sf[1] + a1 + sa * na[1], sf[2] + a2 + sa * na[2]))
-        self._imu = ImuSample(t, v[0:3], v[3:6])
+            gyro, accel = np.empty(3), np.empty(3)
+            _plant.add_noise(s[10:13], self._gyro_bias, c.gyro_noise, rows[0], gyro)
+            _plant.add_noise(sf, self._accel_bias, c.accel_noise, rows[1], accel)
+        self._imu = ImuSample(t, gyro, accel)
         return self._imu
 
     def odometry(self):
@@ -576,22 +587,22 @@ class Simulator:
             return rec
         t, s, n = rec
         if n is None:
-            v = np.array(s[0:13])
+            v = s[0:13].copy()
         else:
             c = self.config
-            sp, sv, sa, sw = c.position_noise, c.velocity_noise, c.attitude_noise, c.rate_noise
-            v = np.array([s[0] + sp * n[0], s[1] + sp * n[1], s[2] + sp * n[2],
-                          s[3] + sv * n[3], s[4] + sv * n[4], s[5] + sv * n[5]]
-                         + _perturb(s[6:10], (sa * n[6], sa * n[7], sa * n[8]))
-                         + [s[10] + sw * n[9], s[11] + sw * n[10], s[12] + sw * n[11]])
+            v, zero = np.empty(13), self._no_bias
+            _plant.add_noise(s[0:3], zero, c.position_noise, n[0:3], v[0:3])
+            _plant.add_noise(s[3:6], zero, c.velocity_noise, n[3:6], v[3:6])
+            sa = c.attitude_noise
+            _plant.perturb_quaternion(s[6:10], sa * n[6], sa * n[7], sa * n[8], v[6:10])
+            _plant.add_noise(s[10:13], zero, c.rate_noise, n[9:12], v[10:13])
         self._odom = OdometrySample(t, v[0:3], v[3:6], v[6:10], v[10:13])
         return self._odom
 
     def truth(self):
         """Return the noise-free state now as an OdometrySample."""
-        s = self._s
-        return OdometrySample(self._t, np.array(s[0:3]), np.array(s[3:6]), np.array(s[6:10]),
-                              np.array(s[10:13]))
+        s = self._s.copy()
+        return OdometrySample(self._t, s[0:3], s[3:6], s[6:10], s[10:13])
 
     def esc_telemetry(self):
         """Return the latest measured rotor speeds (ESC telemetry, with noise) as RotorSpeeds."""
@@ -599,10 +610,10 @@ class Simulator:
         if isinstance(rec, RotorSpeeds):
             return rec
         t, s, n = rec
-        speeds = s[13:17]
+        speeds = s[13:17].copy()
         if n is not None:
-            speeds = [w + self.config.esc_noise * e for w, e in zip(speeds, n)]
-        self._esc = RotorSpeeds(t, np.array(speeds))
+            _plant.add_noise(s[13:17], self._no_bias, self.config.esc_noise, n, speeds)
+        self._esc = RotorSpeeds(t, speeds)
         return self._esc
 
 
@@ -613,15 +624,3 @@ def _sample_time(rec):
 
 class SimulationDiverged(RuntimeError):
     """The integration produced non-finite numbers (the vehicle tumbled out of the model)."""
-
-
-def _perturb(q, dtheta):
-    """Return unit quaternion q (w, x, y, z) rotated by the small body rotation ``dtheta``."""
-    qw, qx, qy, qz = q
-    hx, hy, hz = 0.5 * dtheta[0], 0.5 * dtheta[1], 0.5 * dtheta[2]
-    out = (qw - qx * hx - qy * hy - qz * hz,         # q ⊗ (1, dθ/2)
-           qx + qw * hx + qy * hz - qz * hy,
-           qy + qw * hy - qx * hz + qz * hx,
-           qz + qw * hz + qx * hy - qy * hx)
-    n = math.sqrt(sum(c * c for c in out))
-    return [c / n for c in out]

@@ -1,0 +1,60 @@
+"""The simulated vehicle's step and sensors, compiled (see :mod:`quad_emergency.core.sim`).
+
+``running`` marks the rotors that have not failed completely (1.0) and those stopped (0.0);
+noise rows are standard-normal draws taken by the simulator from its own generators, so the
+random streams and their order are the simulator's, not numba's.
+"""
+
+import math
+
+from .jit import njit
+from .params import SPEED_MAX, SPIN, rotor_block
+from .rigid_body import rk4
+
+
+@njit
+def limit_command(vp, cmd, running, out):
+    """Fill ``out`` (4,) with ``cmd`` clipped to [0, max speed] in each spin direction.
+
+    Stopped rotors (``running[i] == 0``) and NaN commands get 0.
+    """
+    wmax = vp[SPEED_MAX]
+    for i in range(4):
+        s = vp[rotor_block(i) + SPIN]
+        c = s * cmd[i]
+        out[i] = s * (c if c < wmax else wmax) if c > 0.0 and running[i] != 0.0 else 0.0
+
+
+@njit
+def step(vp, s, dt, cmd, wind_w, eff, stop_speed, out, sf):
+    """Advance the vehicle by one RK4 step into ``out``; return the motor energy [J].
+
+    A motor commanded to 0 stops once it is slower than ``stop_speed`` [rad/s] (an ESC
+    cut-off): the lag alone never reaches 0 and eq. (prop_f) would credit a slowly turning
+    rotor with the freestream thrust.
+    """
+    energy = rk4(vp, s, dt, cmd, wind_w, eff, out, sf)
+    for i in range(4):
+        if cmd[i] == 0.0 and -stop_speed < out[13 + i] < stop_speed:
+            out[13 + i] = 0.0
+    return energy
+
+
+@njit
+def add_noise(values, bias, sd, noise, out):
+    """Fill ``out`` with ``(values + bias) + sd * noise`` element-wise (one sensor axis set)."""
+    for j in range(values.shape[0]):
+        out[j] = values[j] + bias[j] + sd * noise[j]
+
+
+@njit
+def perturb_quaternion(q, dx, dy, dz, out):
+    """Fill ``out`` (4,) with unit ``q`` (w, x, y, z) rotated by the small body rotation d."""
+    qw, qx, qy, qz = q[0], q[1], q[2], q[3]
+    hx, hy, hz = 0.5 * dx, 0.5 * dy, 0.5 * dz
+    w = qw - qx * hx - qy * hy - qz * hz           # q (x) (1, d / 2)
+    x = qx + qw * hx + qy * hz - qz * hy
+    y = qy + qw * hy - qx * hz + qz * hx
+    z = qz + qw * hz + qx * hy - qy * hx
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    out[0], out[1], out[2], out[3] = w / n, x / n, y / n, z / n
