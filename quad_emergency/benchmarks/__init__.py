@@ -6,4 +6,4 @@ every suite's section to ``docs/bench/<suite>.md`` with the machine it ran on an
 ``docs/benchmarks.md`` from all saved sections, so one suite can be re-run alone.
 """
 
-SUITES = ('trim', 'landing', 'planning', 'sim', 'detection', 'mission', 'graph')
+SUITES = ('trim', 'landing', 'planning', 'sim', 'fastloop', 'detection', 'mission', 'graph')

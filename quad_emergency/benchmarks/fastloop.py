@@ -1,0 +1,171 @@
+"""Benchmark: the compiled kernels against the pure-Python/numpy code they replaced, same run.
+
+The same measurement (:func:`measure`, public API only) runs twice: in this process on the
+current code, and in a child process on the last commit before the kernels
+(:data:`BASELINE_COMMIT`, exported from git into a temporary folder), so every ratio compares
+two figures taken minutes apart on the same machine. Without git history (a shallow clone or
+an installed package) the baseline column says why it is missing.
+
+Run alone: ``quad-emergency bench --suite fastloop``; or ``python fastloop.py --measure`` for
+the raw JSON of the code on ``PYTHONPATH``.
+"""
+
+import itertools
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+
+TITLE = 'Fast closed loop: compiled kernels against the numpy implementation'
+#: the last commit whose simulator, dynamics and rotor model were plain Python/numpy
+BASELINE_COMMIT = '7ca4942'
+GOAL_CLOSED = 200.0      # x real time, simulator + controller + detector armed (one core)
+GOAL_AFTER = 500.0       # x real time after the detection
+
+
+def _per_call(fn, n, repeat):
+    """Return the median seconds per call of ``fn`` over ``repeat`` blocks of ``n`` calls."""
+    fn()
+    samples = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn()
+        samples.append((time.perf_counter() - t0) / n)
+    return statistics.median(samples)
+
+
+def measure(quick=False):
+    """Return {case: microseconds per call, or x real time} for the code on the import path."""
+    t_import = time.perf_counter()
+    import numpy as np
+    import quad_emergency
+    from quad_emergency.core.control import FlightController
+    from quad_emergency.core.dynamics import QuadrotorModel, make_state
+    from quad_emergency.core.scenario import load_scenario, run_scenario
+    from quad_emergency.core.sim import SimConfig, Simulator
+    from quad_emergency.core.trim import nominal_hover_speeds, solve_relaxed_hover
+    from quad_emergency.core.vehicle import load_vehicle
+    vehicle = load_vehicle()
+    model = QuadrotorModel(vehicle)
+    sol = solve_relaxed_hover(vehicle, (4,), 0.0)
+    x2 = make_state((0.0, 0.0, 50.0), omega_b=sol.omega_body, rotor_speed=sol.rotor_speeds)
+    s2, c2 = x2.tolist(), [float(c) for c in sol.rotor_speeds]
+    hover = nominal_hover_speeds(vehicle)
+    sim = Simulator(vehicle, SimConfig(), make_state((0.0, 0.0, 50.0), rotor_speed=hover))
+    sim.step(hover)
+    startup = time.perf_counter() - t_import
+    n, repeat = (300, 5) if quick else (2000, 11)
+    out = {'package': os.path.dirname(quad_emergency.__file__), 'startup_s': startup}
+    out['rk4_us'] = 1e6 * _per_call(lambda: model.rk4(s2, 1e-3, c2), n, repeat)
+
+    def step_and_read():
+        sim.step(hover)
+        sim.imu()
+        sim.odometry()
+        sim.esc_telemetry()
+    out['sim_step_us'] = 1e6 * _per_call(lambda: sim.step(hover), n, repeat)
+    out['sim_step_read_us'] = 1e6 * _per_call(step_and_read, n, repeat)
+
+    base = FlightController(vehicle)
+    setpoint = np.array([0.0, 0.0, 50.0])
+    clock = itertools.count()           # a new time each call: the laws integrate over dt
+    odom = sim.odometry()
+    nominal = FlightController(vehicle, schedules=base.schedules).nominal
+    out['nominal_update_us'] = 1e6 * _per_call(
+        lambda: nominal.update(0.002 * next(clock), odom, setpoint), n, repeat)
+    spun = Simulator(vehicle, SimConfig(), x2)
+    spun.step(c2)
+    odom_spin = spun.odometry()
+    flight = FlightController(vehicle, schedules=base.schedules)
+    flight.declare_failure((4,), 0.0)
+    law = flight.fault_tolerant
+    out['ft_update_us'] = 1e6 * _per_call(
+        lambda: law.update(0.002 * next(clock), odom_spin, setpoint), n, repeat)
+    duration = 4.0 if quick else 10.0
+    for key, detection in (('closed_loop_oracle_x', 'oracle'),
+                           ('closed_loop_detector_x', 'detector')):
+        sc = load_scenario('failure_at_hover').with_overrides(
+            duration=duration, detection=detection, noise=True)
+        rtf = []
+        for _ in range(1 if quick else 3):
+            res = run_scenario(sc, vehicle, controller=FlightController(
+                vehicle, schedules=base.schedules))
+            rtf.append(res.summary['real_time_factor'])
+        out[key] = statistics.median(rtf)
+    return out
+
+
+def _baseline(quick):
+    """Return (measurements, None) of :data:`BASELINE_COMMIT`, or (None, why not)."""
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    with tempfile.TemporaryDirectory(prefix='qe-baseline-') as tmp:
+        archive = os.path.join(tmp, 'tree.tar')
+        try:
+            subprocess.run(['git', '-C', root, 'archive', '-o', archive, BASELINE_COMMIT],
+                           check=True, capture_output=True, text=True)
+        except (OSError, subprocess.CalledProcessError) as exc:
+            why = getattr(exc, 'stderr', '') or str(exc)
+            return None, f'baseline commit {BASELINE_COMMIT} not available: {why.strip()}'
+        tree = os.path.join(tmp, 'tree')
+        with tarfile.open(archive) as tar:
+            tar.extractall(tree, filter='data')
+        env = dict(os.environ, PYTHONPATH=tree)
+        argv = [sys.executable, os.path.abspath(__file__), '--measure'] + \
+            (['--quick'] if quick else [])
+        done = subprocess.run(argv, env=env, capture_output=True, text=True, cwd=tree)
+        if done.returncode != 0:
+            return None, f'baseline run failed: {done.stderr.strip()[-500:]}'
+        data = json.loads(done.stdout.strip().splitlines()[-1])
+        if not data['package'].startswith(tree):
+            return None, f'baseline imported the wrong package ({data["package"]})'
+        return data, None
+
+
+ROWS = (
+    ('rk4_us', 'RK4 step, relaxed hover (us)', False),
+    ('sim_step_us', 'Simulator.step, noise on (us)', False),
+    ('sim_step_read_us', 'Simulator.step + IMU, odometry, ESC read (us)', False),
+    ('nominal_update_us', 'nominal law, one update (us)', False),
+    ('ft_update_us', 'fault-tolerant law (R4 failed), one update (us)', False),
+    ('closed_loop_oracle_x', 'closed loop, R4 fails, oracle (x real time)', True),
+    ('closed_loop_detector_x', 'closed loop, R4 fails, detector (x real time)', True),
+    ('startup_s', 'import + first calls (s; compile or cache load)', False),
+)
+
+
+def run(quick=False):
+    """Measure the current code and the baseline in the same run; return Markdown."""
+    from quad_emergency.benchmarks.timing import md_table
+    now = measure(quick)
+    before, why = _baseline(quick)
+    rows = []
+    for key, label, higher_better in ROWS:
+        new = now[key]
+        old = None if before is None else before.get(key)
+        if old is None:
+            ratio = ''
+        else:
+            ratio = f'{(new / old) if higher_better else (old / new):.1f}x'
+        rows.append((label, '' if old is None else f'{old:.2f}', f'{new:.2f}', ratio))
+    table = md_table(('case', f'numpy ({BASELINE_COMMIT})', 'compiled kernels', 'speed-up'),
+                     rows)
+    best = now['closed_loop_detector_x']
+    verdict = 'reached' if best >= GOAL_CLOSED else 'NOT reached'
+    load = ', '.join(f'{v:.1f}' for v in os.getloadavg())
+    note = '' if why is None else f'\n\nBaseline: {why}.'
+    return (f'Load average during the run: {load}.\n\n{table}{note}\n\n'
+            f'Goal: closed loop with the detector armed >= {GOAL_CLOSED:g}x real time: '
+            f'**{verdict}** ({best:.1f}x). The kernels are called per step from the Python '
+            f'runner and its in-process bus; the compiled multi-step loop is not built yet.\n')
+
+
+if __name__ == '__main__':
+    if '--measure' in sys.argv:
+        print(json.dumps(measure(quick='--quick' in sys.argv)))
+    else:
+        print(run(quick='--quick' in sys.argv))
