@@ -1,0 +1,73 @@
+"""The compiled kernels: the same floats with and without numba, and against closed forms."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+from quad_emergency.core.dynamics import make_state
+from quad_emergency.core.kernels import params, rigid_body, rotor
+from quad_emergency.core.sim import SimConfig, Simulator
+
+SCRIPT = """
+import json
+from quad_emergency.core.dynamics import make_state
+from quad_emergency.core.sim import SimConfig, Simulator
+from quad_emergency.core.trim import solve_relaxed_hover
+from quad_emergency.core.vehicle import load_vehicle
+v = load_vehicle()
+sol = solve_relaxed_hover(v, (4,), 0.0)
+sim = Simulator(v, SimConfig(seed=3, turbulence_std=(0.5, 0.5, 0.2)),
+                make_state((0.0, 0.0, 30.0), omega_b=sol.omega_body,
+                           rotor_speed=sol.rotor_speeds))
+for _ in range(300):
+    sim.step(sol.rotor_speeds)
+imu = sim.imu()
+print(json.dumps([float(c).hex() for c in list(sim.state) + list(imu.accel_b)]))
+"""
+
+
+def _run(disable_jit):
+    env = dict(os.environ, NUMBA_DISABLE_JIT='1' if disable_jit else '0')
+    done = subprocess.run([sys.executable, '-c', SCRIPT], env=env, capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def test_numba_disabled_runs_the_same_code_to_the_last_bit():
+    assert _run(disable_jit=True) == _run(disable_jit=False)
+
+
+def test_hover_speeds_balance_the_weight_and_the_yaw_moment(vehicle):
+    vp = params.pack_vehicle(vehicle)
+    f = vehicle.mass * vehicle.gravity / 4.0 / np.cos(0.4)     # shipped tilts are +-0.4 rad
+    speeds = np.array([rotor.speed_for_thrust(vp, f, i, 0.0, 0.0) for i in range(4)])
+    out = np.zeros(10)
+    rotor.wrench(vp, speeds, 0.0, 0.0, 0.0, np.ones(4), out)
+    np.testing.assert_allclose(out[6:], f, rtol=1e-12)              # eq. (prop_f) inverted
+    np.testing.assert_allclose(out[2], vehicle.mass * vehicle.gravity, rtol=1e-12)
+    np.testing.assert_allclose(out[3:6], 0.0, atol=1e-12)            # symmetric: no moment
+
+
+def test_free_fall_from_rest_follows_the_closed_form(vehicle):
+    vp = params.pack_vehicle(vehicle)
+    s = make_state((0.0, 0.0, 100.0))
+    out, sf = np.empty(17), np.empty(3)
+    rigid_body.rk4(vp, s, 0.1, np.zeros(4), np.zeros(3), np.ones(4), out, sf)
+    # z = z0 - g t^2 / 2 but for the drag of the speed gained within the step...
+    assert abs(out[2] - (100.0 - 0.5 * vehicle.gravity * 0.01)) < 1e-3
+    np.testing.assert_allclose(sf, 0.0, atol=0)                      # ...and nothing to feel
+
+
+def test_command_limit_respects_spin_stop_and_nan(vehicle):
+    sim = Simulator(vehicle, SimConfig(), make_state((0.0, 0.0, 10.0)))
+    wmax = vehicle.max_rotor_speed
+    spin = vehicle.spin
+    cmd = (2 * wmax * spin[0], -100.0 * spin[1], float('nan'), 300.0 * spin[3])
+    assert sim.limit_command(cmd) == (wmax * spin[0], 0.0, 0.0, 300.0 * spin[3])
+    sim.schedule_failure((4,), 0.0)
+    sim.step(cmd)
+    assert sim.rotor_command[3] == 0.0
