@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 
+from .kernels import frames as _frames
+
 
 def quat_to_rotmat(q_wxyz):
     """Return the 3x3 rotation matrix ^I R_B of a unit quaternion (w, x, y, z)."""
@@ -21,15 +23,9 @@ def quat_to_rotmat(q_wxyz):
 
 
 def quat_multiply(a, b):
-    """Return the Hamilton product a * b of two (w, x, y, z) quaternions."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array([
-        aw * bw - ax * bx - ay * by - az * bz,
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-    ])
+    """Return the Hamilton product a * b of two (w, x, y, z) quaternions (ndarray (4,))."""
+    return np.array(_frames.quat_multiply(np.asarray(a, dtype=np.float64),
+                                          np.asarray(b, dtype=np.float64)))
 
 
 def quat_from_axis_angle(axis, angle):

@@ -15,9 +15,8 @@ import math
 
 import numpy as np
 
-
-#: [rad/s] a rotor commanded to 0 counts as stopped below this speed.
-STOP_SPEED = 5.0
+from ..kernels import motor as _motor
+from ..kernels.params import pack_vehicle
 
 
 def wrench_matrix(vehicle):
@@ -69,8 +68,11 @@ class MotorEstimate:
 
     The controller does not measure rotor speeds (odometry carries none); it runs the motor
     model ``omega' = (omega_cmd - omega) / T_m`` (slew-rate limited) on its own commands, held
-    between updates. Used for the thrust-lag states of the fault-tolerant LQR and for the
-    rotor angular momentum.
+    between updates (:func:`quad_emergency.core.kernels.motor.advance`). Used for the
+    thrust-lag states of the fault-tolerant LQR and for the rotor angular momentum.
+
+    The estimate is one float64 vector, :attr:`state` (layout in :mod:`..kernels.motor`),
+    shared with the compiled laws; :attr:`speeds` and :attr:`command` are views into it.
 
     Parameters
     ----------
@@ -80,34 +82,51 @@ class MotorEstimate:
     """
 
     def __init__(self, vehicle, speeds=(0.0, 0.0, 0.0, 0.0)):
-        self.tm = vehicle.motor_time_constant
-        self.max_accel = vehicle.max_rotor_acceleration
-        self.speeds = np.array(speeds, dtype=float)       # [rad/s] estimate
-        self.command = self.speeds.copy()                  # [rad/s] held command
-        self.t = None                                      # [s] time of ``speeds``
+        self.vp = pack_vehicle(vehicle)                    # kernel parameter vector
+        self.tm = vehicle.motor_time_constant              # [s]
+        self.max_accel = vehicle.max_rotor_acceleration    # [rad/s^2]
+        self.state = np.full(_motor.SIZE, np.nan)
+        self.reset(None, speeds)
+
+    @property
+    def speeds(self):
+        """Estimated signed rotor speeds (4,) [rad/s] (a view: writes go to the estimate)."""
+        return self.state[_motor.SPEEDS:_motor.SPEEDS + 4]
+
+    @speeds.setter
+    def speeds(self, value):
+        self.speeds[:] = value
+
+    @property
+    def command(self):
+        """Held rotor-speed command (4,) [rad/s] (a view: writes go to the estimate)."""
+        return self.state[_motor.COMMAND:_motor.COMMAND + 4]
+
+    @command.setter
+    def command(self, value):
+        self.command[:] = value
+
+    @property
+    def t(self):
+        """Time [s] of :attr:`speeds`, or None before the first :meth:`advance`."""
+        t = float(self.state[_motor.TIME])
+        return None if math.isnan(t) else t
+
+    @t.setter
+    def t(self, value):
+        self.state[_motor.TIME] = np.nan if value is None else value
 
     def reset(self, t, speeds):
-        """Set the estimate (and the held command) to ``speeds`` at time ``t``."""
-        self.speeds = np.array(speeds, dtype=float)
-        self.command = self.speeds.copy()
+        """Set the estimate (and the held command) to ``speeds`` [rad/s] at time ``t`` [s]."""
+        self.speeds = speeds
+        self.command = speeds
         self.t = t
 
     def advance(self, t):
-        """Propagate the estimate to time ``t`` [s] under the held command."""
-        if self.t is None:
-            self.t = t
-            return self.speeds
-        dt = t - self.t
-        if dt > 0.0:
-            step = (self.command - self.speeds) * (1.0 - math.exp(-dt / self.tm))
-            limit = self.max_accel * dt
-            self.speeds = self.speeds + np.clip(step, -limit, limit)
-            # A motor told to stop does stop; the exponential alone never reaches 0 and the
-            # rotor model would keep "making" freestream thrust at a vanishing speed.
-            self.speeds[(self.command == 0.0) & (np.abs(self.speeds) < STOP_SPEED)] = 0.0
-            self.t = t
+        """Propagate the estimate to time ``t`` [s] under the held command; return the speeds."""
+        _motor.advance(self.vp, self.state, float(t))
         return self.speeds
 
     def set_command(self, command):
-        """Record the command sent at the current time (held until the next call)."""
-        self.command = np.array(command, dtype=float)
+        """Record the command [rad/s] sent at the current time (held until the next call)."""
+        self.command = command
