@@ -16,8 +16,12 @@ Paper sec. III-B and V, extended to the spin-up from ordinary flight (docs/contr
   ``R_2 / w(r)^2`` with ``w`` fading from 1 at ``|r| = fade_start`` to 0 at ``fade_end``.
 * **Allocation**: ``u1`` is the adjacent pair's thrust difference, ``u2`` the opposite rotor's
   thrust; the pair's sum follows from ``T`` (eq. (balance_constraint_hover),
-  :func:`split_thrust`); each thrust is turned into a rotor speed by inverting eq. (prop_f) at
-  the measured yaw rate.
+  :func:`~quad_emergency.core.kernels.fault_tolerant.split_thrust`); each thrust is turned into
+  a rotor speed by inverting eq. (prop_f) at the measured yaw rate.
+
+The law itself is compiled, :func:`quad_emergency.core.kernels.fault_tolerant.update` (the one
+implementation); the classes here design and pack the schedule, own the state vectors and
+call it.
 """
 
 from dataclasses import dataclass, replace
@@ -26,11 +30,11 @@ import math
 import numpy as np
 
 from ..dynamics import QuadrotorModel
-from .allocation import MotorEstimate, hub_air_speed_sq, max_thrust
+from ..kernels import fault_tolerant as _law
+from .allocation import MotorEstimate
 from .config import FaultTolerantConfig
-from .geometry import rotmat, unit
-from .linearize import (ControlDesignError, failure_roles, linearize, quasi_trim,
-                        relaxed_hover_trim, split_thrust)
+from .geometry import vec
+from .linearize import ControlDesignError, failure_roles, linearize, quasi_trim, relaxed_hover_trim
 from .lqr import design
 
 
@@ -113,16 +117,14 @@ class GainSchedule:
                 u2 = self.preset.r[1]
             self.models.append(lin)
             self.designs.append(design(lin, roles, self.preset, vehicle.motor_time_constant, u2))
-        self._k = np.array([d.k for d in self.designs])
-        self._zeta = np.array([[t.omega_body[0], t.omega_body[1], t.n[0], t.n[1]]
-                               for t in trims])
-        self._n = np.array([t.n for t in trims])
-        self._diff = np.array([t.diff for t in trims])
-        self._opp = np.array([t.opposite_thrust for t in trims])
-        self._axis = np.array([t.axis_dot for t in trims])
-        self._w = np.array([self.weight(t.r) for t in trims])
-        self._r0 = float(self.r_grid[0])
-        self._dr = float(self.r_grid[1] - self.r_grid[0])
+        self.table = _law.pack_schedule(
+            [d.k for d in self.designs],
+            [[t.omega_body[0], t.omega_body[1], t.n[0], t.n[1]] for t in trims],
+            [t.n for t in trims], [t.diff for t in trims], [t.opposite_thrust for t in trims],
+            [t.axis_dot for t in trims], [self.weight(t.r) for t in trims])
+        self.n_states = int(self.designs[0].k.shape[1])      # 4, or 6 with the thrust lag
+        self.r0 = float(self.r_grid[0])                       # [rad/s] first node
+        self.dr = float(self.r_grid[1] - self.r_grid[0])      # [rad/s] node spacing
 
     def weight(self, r):
         """Return the second-input weight w(r) (0 when u2 is not a spin-up aid)."""
@@ -151,24 +153,14 @@ class GainSchedule:
 
     def lookup(self, r):
         """Return the :class:`ScheduledPoint` at yaw rate ``r`` [rad/s] (clamped to the grid)."""
-        x = (r - self._r0) / self._dr
-        n = len(self.r_grid) - 1
-        if x <= 0.0:
-            i, f = 0, 0.0
-        elif x >= n:
-            i, f = n - 1, 1.0
-        else:
-            i = int(x)
-            f = x - i
-        g = 1.0 - f
+        out = np.empty(_law.SCH_SIZE)
+        _law.lookup(self.table, self.r0, self.dr, float(r), out)
+        k = out[_law.SCH_K:_law.SCH_K + 2 * _law.MAX_STATES].reshape(2, _law.MAX_STATES)
         return ScheduledPoint(
-            k=g * self._k[i] + f * self._k[i + 1],
-            zeta_bar=g * self._zeta[i] + f * self._zeta[i + 1],
-            n_bar=g * self._n[i] + f * self._n[i + 1],
-            diff=g * self._diff[i] + f * self._diff[i + 1],
-            opposite=g * self._opp[i] + f * self._opp[i + 1],
-            axis_dot=g * self._axis[i] + f * self._axis[i + 1],
-            weight=g * self._w[i] + f * self._w[i + 1])
+            k=k[:, :self.n_states].copy(), zeta_bar=out[_law.SCH_ZETA:_law.SCH_ZETA + 4],
+            n_bar=out[_law.SCH_N:_law.SCH_N + 3], diff=float(out[_law.SCH_DIFF]),
+            opposite=float(out[_law.SCH_OPP]), axis_dot=out[_law.SCH_AXIS:_law.SCH_AXIS + 3],
+            weight=float(out[_law.SCH_W]))
 
     def design_at_hover(self):
         """Return (ReducedAttitudeModel, LqrDesign) at the grid point nearest to r_bar."""
@@ -205,10 +197,58 @@ class FaultTolerantController:
         self.active = [False] * 4
         for i in self._running():
             self.active[i] = True
-        self.z_integral = 0.0            # [m s] altitude error integral
-        self.hold_acc = None             # [m/s^2] horizontal thrust acceleration at take-over
-        self.t_last = None
-        self.status = {}
+        self.vp = self.rotors.vp                         # kernel parameter vector
+        self.cfg = _law.pack_config(config, self.schedule)
+        self.state = np.full(_law.STATE_SIZE, np.nan)   # layout in kernels.fault_tolerant
+        self.state[_law.Z_INTEGRAL] = 0.0
+        self._diag = np.zeros(_law.DIAG_SIZE)
+        self._has_status = False
+        self._zero3 = np.zeros(3)
+
+    @property
+    def z_integral(self):
+        """Altitude error integral [m s]."""
+        return float(self.state[_law.Z_INTEGRAL])
+
+    @z_integral.setter
+    def z_integral(self, value):
+        self.state[_law.Z_INTEGRAL] = value
+
+    @property
+    def hold_acc(self):
+        """Horizontal thrust acceleration held from the take-over (2,) [m/s^2; world], or None."""
+        hold = self.state[_law.HOLD_ACC:_law.HOLD_ACC + 2]
+        return None if np.isnan(hold[0]) else hold.copy()
+
+    @hold_acc.setter
+    def hold_acc(self, value):
+        self.state[_law.HOLD_ACC:_law.HOLD_ACC + 2] = np.nan if value is None else value
+
+    @property
+    def t_last(self):
+        """Time [s] of the last :meth:`update`, or None."""
+        t = float(self.state[_law.T_LAST])
+        return None if math.isnan(t) else t
+
+    @t_last.setter
+    def t_last(self, value):
+        self.state[_law.T_LAST] = np.nan if value is None else value
+
+    @property
+    def status(self):
+        """Return the diagnostics of the last :meth:`update` (dict; empty before the first).
+
+        ``r`` [rad/s], ``weight`` [-], ``u`` (u1, u2) [N], ``thrusts`` (4) [N], ``n_w_des``
+        [-; world ENU], ``tilt_n`` [rad] (angle of n_bar from world z).
+        """
+        if not self._has_status:
+            return {}
+        d = self._diag
+        return {'r': float(d[_law.D_R]), 'weight': float(d[_law.D_WEIGHT]),
+                'u': d[_law.D_U:_law.D_U + 2].copy(),
+                'thrusts': d[_law.D_THRUSTS:_law.D_THRUSTS + 4].tolist(),
+                'n_w_des': d[_law.D_N_DES:_law.D_N_DES + 3].copy(),
+                'tilt_n': float(d[_law.D_TILT])}
 
     def _running(self):
         out = list(self.roles.adjacent)
@@ -227,6 +267,9 @@ class FaultTolerantController:
     def update(self, t, odom, setpoint_w, velocity_w=None):
         """Return signed rotor-speed commands (4,) [rad/s] for odometry ``odom`` at ``t`` [s].
 
+        Runs :func:`quad_emergency.core.kernels.fault_tolerant.update`: eqs. (acc_des),
+        (n_des), (reduced_atti), (balance_constraint_hover) and (prop_f) inverted.
+
         Parameters
         ----------
         t : float
@@ -237,87 +280,10 @@ class FaultTolerantController:
         velocity_w : array (3,), optional
             Velocity feed-forward [m/s; world ENU] (default zero).
         """
-        cfg = self.config
-        veh = self.vehicle
-        dt = 0.0 if self.t_last is None else max(0.0, t - self.t_last)
-        self.t_last = t
-        speeds_est = self.motor.advance(t)
-        rot = rotmat(odom.quat_wxyz)
-        omega = np.asarray(odom.omega_b, dtype=float)
-        vel = np.asarray(odom.vel_w, dtype=float)
-        v_b = rot.T @ vel
-        r = float(omega[2])
-        sp = self.schedule.lookup(r)
-
-        # position loop, eq. (acc_des) + eq. (n_des)
-        err = np.asarray(odom.pos_w, dtype=float) - np.asarray(setpoint_w, dtype=float)
-        err_v = vel if velocity_w is None else vel - np.asarray(velocity_w, dtype=float)
-        wn, xi = cfg.natural_frequency, cfg.damping
-        acc = -2.0 * xi * wn * err_v - wn * wn * err
-        if cfg.altitude_integral_gain > 0.0:
-            lim = cfg.altitude_integral_limit / cfg.altitude_integral_gain
-            self.z_integral = min(lim, max(-lim, self.z_integral + err[2] * dt))
-            acc[2] -= cfg.altitude_integral_gain * self.z_integral
-        a_xy = cfg.max_horizontal_acceleration + sp.weight * (
-            cfg.spin_up_horizontal_acceleration - cfg.max_horizontal_acceleration)
-        h = math.hypot(acc[0], acc[1])
-        if h > a_xy:
-            acc[:2] *= a_xy / h
-        if self.hold_acc is None:
-            n0 = rot @ sp.n_bar
-            self.hold_acc = veh.gravity * n0[:2] / max(n0[2], 0.5)
-        if cfg.hold_attitude_in_spin_up:
-            acc[:2] += sp.weight * self.hold_acc
-        acc[2] = min(cfg.max_vertical_acceleration, max(-cfg.max_vertical_acceleration,
-                                                        acc[2]))
-        thrust_w = acc + np.array([0.0, 0.0, veh.gravity])
-        n_w_des = unit(thrust_w)
-        n_b = rot.T @ n_w_des                                   # n_B = R^T n_w,des
-        n_w_act = rot @ sp.n_bar
-        total = veh.mass * thrust_w[2] / max(n_w_act[2], math.cos(cfg.max_tilt))
-
-        # reduced-attitude LQR, eq. (reduced_atti)
-        a, b = self.roles.adjacent
-        o = self.roles.opposite
-        x = np.empty(sp.k.shape[1])
-        x[0] = omega[0] - sp.zeta_bar[0]
-        x[1] = omega[1] - sp.zeta_bar[1]
-        x[2] = n_b[0] - sp.zeta_bar[2]
-        x[3] = n_b[1] - sp.zeta_bar[3]
-        if self.lag:
-            _, _, f_est = self.rotors.wrench(speeds_est, omega, v_b)
-            x[4] = f_est[b] - f_est[a] - sp.diff
-            x[5] = (f_est[o] - sp.opposite) if o is not None else 0.0
-        u = -sp.k @ x
-
-        # allocation: thrusts -> rotor speeds (eq. (prop_f) inverted at the measured r)
-        uxy = hub_air_speed_sq(self.rotors, omega, v_b)
-        vmax = veh.max_rotor_speed
-        f_opp = 0.0
-        if o is not None:
-            f_opp = sp.opposite + u[1]
-            if self.schedule.positive_only and sp.weight <= 0.0:
-                f_opp = 0.0
-            f_opp = min(max(f_opp, 0.0), max_thrust(self.rotors, o, vmax, r, uxy[o]))
-        f_lo = cfg.min_thrust
-        f_hi = min(max_thrust(self.rotors, a, vmax, r, uxy[a]),
-                   max_thrust(self.rotors, b, vmax, r, uxy[b]))
-        diff = min(max(sp.diff + u[0], f_lo - f_hi), f_hi - f_lo)
-        f_a, f_b = split_thrust(total, diff, f_opp, sp.axis_dot)
-        shift = max(0.0, f_lo - min(f_a, f_b)) - max(0.0, max(f_a, f_b) - f_hi)
-        f_a += shift                                            # keep the difference
-        f_b += shift
-        thrusts = [0.0] * 4
-        thrusts[a], thrusts[b] = f_a, f_b
-        if o is not None:
-            thrusts[o] = f_opp
-        cmd = np.zeros(4)
-        for i in self._running():
-            if thrusts[i] > 0.0:
-                w = self.rotors.speed_for_thrust(thrusts[i], i, r, uxy[i])
-                cmd[i] = max(-vmax, min(vmax, w))
-        self.motor.set_command(cmd)
-        tilt = math.acos(max(-1.0, min(1.0, float(n_w_act[2]))))
-        self.status = {'r': r, 'weight': sp.weight, 'u': u, 'thrusts': thrusts,
-                       'n_w_des': n_w_des, 'tilt_n': tilt}
+        cmd = np.empty(4)
+        _law.update(self.vp, self.cfg, self.schedule.table, self.state, self.motor.state,
+                    float(t), vec(odom.pos_w), vec(odom.vel_w), vec(odom.quat_wxyz),
+                    vec(odom.omega_b), vec(setpoint_w),
+                    self._zero3 if velocity_w is None else vec(velocity_w), cmd, self._diag)
+        self._has_status = True
         return cmd

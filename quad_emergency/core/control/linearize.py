@@ -37,6 +37,7 @@ import math
 import numpy as np
 
 from ..dynamics import QuadrotorModel
+from ..kernels.fault_tolerant import split_thrust as _split_thrust
 from ..trim import TrimInputError, rotor_roles, solve_fixed_yaw_rate, solve_relaxed_hover
 
 #: Reference thrust of a positive-only opposite rotor, as a fraction of the weight: its B and E
@@ -99,11 +100,12 @@ def split_thrust(total, diff, f_opp, axis_dot):
     """Return (f_a, f_b) with ``f_b - f_a = diff`` and the thrust along n_bar equal to ``total``.
 
     Eq. (balance_constraint_hover) generalised: ``c_a f_a + c_b f_b + c_o f_opp = total`` where
-    ``axis_dot = (c_a, c_b, c_o)`` are the thrust axes' components along ``n_bar``.
+    ``axis_dot = (c_a, c_b, c_o)`` are the thrust axes' components along ``n_bar``. A front-end
+    of :func:`quad_emergency.core.kernels.fault_tolerant.split_thrust`.
     """
     c_a, c_b, c_o = axis_dot
-    f_a = (total - c_o * f_opp - c_b * diff) / (c_a + c_b)
-    return f_a, f_a + diff
+    return _split_thrust(float(total), float(diff), float(f_opp), float(c_a), float(c_b),
+                         float(c_o))
 
 
 @dataclass(frozen=True)

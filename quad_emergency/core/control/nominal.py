@@ -12,6 +12,9 @@ speeds (eq. (prop_f) inverted at the current yaw rate and hub air speed).
   angular momentum ``h = sum I_p omega_i a_i`` from the motor estimate.
 * Allocation: rows (F_z, tau_x, tau_y, tau_z) of the wrench matrix inverted; if a rotor would
   leave its thrust range the yaw moment is given up first, then thrust is clipped.
+
+The law itself is compiled, :func:`quad_emergency.core.kernels.nominal.update` (the one
+implementation); the class here packs the configuration, owns the state vector and calls it.
 """
 
 import math
@@ -19,10 +22,10 @@ import math
 import numpy as np
 
 from ..dynamics import QuadrotorModel
-from ..rotation import quat_multiply
-from .allocation import MotorEstimate, hub_air_speed_sq, max_thrust, wrench_matrix
+from ..kernels import nominal as _law
+from .allocation import MotorEstimate, wrench_matrix
 from .config import NominalConfig
-from .geometry import cross, rotmat, unit
+from .geometry import vec
 
 
 class NominalController:
@@ -44,30 +47,71 @@ class NominalController:
         self.motor = motor or MotorEstimate(vehicle)
         model = QuadrotorModel(vehicle)
         self.rotors = model.rotors
+        self.vp = self.rotors.vp                  # kernel parameter vector
         self.inertia = model.inertia_total_b
         w = wrench_matrix(vehicle)
         self.mix = w[2:, :]                       # rows F_z, tau_x, tau_y, tau_z
         self.mix_inv = np.linalg.inv(self.mix)
         self.ip_axes = vehicle.rotor_inertia_zz * vehicle.thrust_axis_b   # (4, 3)
-        c = self.config
-        self._kp, self._kd, self._ki = (np.asarray(g, dtype=float) for g in (
-            c.position_gain, c.velocity_gain, c.integral_gain))
-        self._ilim = np.where(self._ki > 0.0, c.integral_limit / np.maximum(self._ki, 1e-12),
-                              0.0)
-        self._katt, self._krate, self._rate_max = (np.asarray(g, dtype=float) for g in (
-            c.attitude_gain, c.rate_gain, c.max_rate))
+        self.cfg = _law.pack_config(self.config, self.mix_inv)
+        self.state = np.full(_law.STATE_SIZE, np.nan)   # layout in kernels.nominal
+        self.integral[:] = 0.0
         self.yaw_w = yaw_w
-        self.integral = np.zeros(3)               # [m s]
-        self.t_last = None
-        self.status = {}
+        self._diag = np.zeros(_law.DIAG_SIZE)
+        self._has_status = False
+        self._zero3 = np.zeros(3)
+
+    @property
+    def integral(self):
+        """Position error integrals (3,) [m s; world ENU] (a view: writes go to the state)."""
+        return self.state[_law.INTEGRAL:_law.INTEGRAL + 3]
+
+    @integral.setter
+    def integral(self, value):
+        self.integral[:] = value
+
+    @property
+    def yaw_w(self):
+        """Heading setpoint [rad; world ENU], or None until the first update holds it."""
+        yaw = float(self.state[_law.YAW])
+        return None if math.isnan(yaw) else yaw
+
+    @yaw_w.setter
+    def yaw_w(self, value):
+        self.state[_law.YAW] = np.nan if value is None else value
+
+    @property
+    def t_last(self):
+        """Time [s] of the last :meth:`update`, or None."""
+        t = float(self.state[_law.T_LAST])
+        return None if math.isnan(t) else t
+
+    @t_last.setter
+    def t_last(self, value):
+        self.state[_law.T_LAST] = np.nan if value is None else value
+
+    @property
+    def status(self):
+        """Return the diagnostics of the last :meth:`update` (dict; empty before the first).
+
+        ``thrusts`` (4,) [N], ``torque`` (3,) [N m; body FLU], ``collective`` [N].
+        """
+        if not self._has_status:
+            return {}
+        d = self._diag
+        return {'thrusts': d[_law.D_THRUSTS:_law.D_THRUSTS + 4].copy(),
+                'torque': d[_law.D_TORQUE:_law.D_TORQUE + 3].copy(),
+                'collective': float(d[_law.D_COLLECTIVE])}
 
     def reset(self, t=None):
-        """Clear the integrators (and the held heading if it was not given)."""
+        """Clear the integrators (the held heading stays)."""
         self.integral[:] = 0.0
         self.t_last = t
 
     def update(self, t, odom, setpoint_w, velocity_w=None, accel_w=None):
         """Return signed rotor-speed commands (4,) [rad/s].
+
+        Runs :func:`quad_emergency.core.kernels.nominal.update`.
 
         Parameters
         ----------
@@ -77,115 +121,13 @@ class NominalController:
         setpoint_w : array (3,)
             Desired position [m; world ENU].
         velocity_w, accel_w : array (3,), optional
-            Velocity [m/s] and acceleration [m/s^2] feed-forward (world ENU).
+            Velocity [m/s] and acceleration [m/s^2] feed-forward (world ENU; default zero).
         """
-        cfg = self.config
-        veh = self.vehicle
-        dt = 0.0 if self.t_last is None else max(0.0, t - self.t_last)
-        self.t_last = t
-        speeds_est = self.motor.advance(t)
-        rot = rotmat(odom.quat_wxyz)
-        if self.yaw_w is None:
-            self.yaw_w = math.atan2(rot[1, 0], rot[0, 0])
-        omega = np.asarray(odom.omega_b, dtype=float)
-        vel = np.asarray(odom.vel_w, dtype=float)
-
-        # position PID -> thrust vector
-        err = np.asarray(odom.pos_w, dtype=float) - np.asarray(setpoint_w, dtype=float)
-        err_v = vel if velocity_w is None else vel - np.asarray(velocity_w, dtype=float)
-        self.integral = np.clip(self.integral + err * dt, -self._ilim, self._ilim)
-        acc = -self._kp * err - self._kd * err_v - self._ki * self.integral
-        if accel_w is not None:
-            acc = acc + np.asarray(accel_w, dtype=float)
-        acc[2] = min(cfg.max_vertical_acceleration, max(-cfg.max_vertical_acceleration,
-                                                        acc[2]))
-        az = acc[2] + veh.gravity
-        h_max = max(az, 0.1 * veh.gravity) * math.tan(cfg.max_tilt)
-        h = math.hypot(acc[0], acc[1])
-        if h > h_max:
-            acc[:2] *= h_max / h
-        force_w = veh.mass * np.array([acc[0], acc[1], max(az, 0.1 * veh.gravity)])
-        b3 = unit(force_w)
-        collective = float(force_w @ rot[:, 2])
-
-        # attitude: quaternion error -> rate command
-        q_des = _quat_from_b3_yaw(b3, self.yaw_w)
-        q = np.asarray(odom.quat_wxyz, dtype=float)
-        q_err = quat_multiply(np.array([q[0], -q[1], -q[2], -q[3]]), q_des)
-        if q_err[0] < 0.0:
-            q_err = -q_err
-        rate_des = np.clip(2.0 * self._katt * q_err[1:], -self._rate_max, self._rate_max)
-
-        # rates -> moments
-        h_rot = self.ip_axes.T @ speeds_est
-        torque = self.inertia @ (self._krate * (rate_des - omega)) \
-            + cross(omega, self.inertia @ omega + h_rot)
-
-        # allocation -> thrusts -> rotor speeds
-        v_b = rot.T @ vel
-        uxy = hub_air_speed_sq(self.rotors, omega, v_b)
-        r = float(omega[2])
-        f_hi = [max_thrust(self.rotors, i, veh.max_rotor_speed, r, uxy[i]) for i in range(4)]
-        thrusts = self._allocate(collective, torque, cfg.min_thrust, f_hi)
-        cmd = np.zeros(4)
-        for i in range(4):
-            w = self.rotors.speed_for_thrust(thrusts[i], i, r, uxy[i])
-            cmd[i] = max(-veh.max_rotor_speed, min(veh.max_rotor_speed, w))
-        self.motor.set_command(cmd)
-        self.status = {'thrusts': thrusts, 'torque': torque, 'collective': collective}
+        zero = self._zero3
+        cmd = np.empty(4)
+        _law.update(self.vp, self.cfg, self.state, self.motor.state, float(t),
+                    vec(odom.pos_w), vec(odom.vel_w), vec(odom.quat_wxyz), vec(odom.omega_b),
+                    vec(setpoint_w), zero if velocity_w is None else vec(velocity_w),
+                    zero if accel_w is None else vec(accel_w), cmd, self._diag)
+        self._has_status = True
         return cmd
-
-    def _allocate(self, collective, torque, f_lo, f_hi):
-        """Solve the wrench matrix for thrusts; give up yaw, then clip, to stay in range."""
-        wrench = np.array([collective, torque[0], torque[1], torque[2]])
-        f = self.mix_inv @ wrench
-        lo = np.full(4, f_lo)
-        hi = np.asarray(f_hi)
-        if np.all(f >= lo) and np.all(f <= hi):
-            return f
-        f0 = self.mix_inv @ np.array([collective, torque[0], torque[1], 0.0])
-        df = f - f0                                # the yaw part, linear in tau_z
-        scale = 1.0
-        for i in range(4):
-            if df[i] > 0.0 and f[i] > hi[i]:
-                scale = min(scale, max(0.0, (hi[i] - f0[i]) / df[i]))
-            elif df[i] < 0.0 and f[i] < lo[i]:
-                scale = min(scale, max(0.0, (lo[i] - f0[i]) / df[i]))
-        return np.clip(f0 + scale * df, lo, hi)
-
-
-def _quat_from_b3_yaw(b3, yaw):
-    """Return q_wxyz of the attitude with body z along ``b3`` and heading ``yaw`` [rad]."""
-    c = np.array([math.cos(yaw), math.sin(yaw), 0.0])
-    b2 = cross(b3, c)
-    n = math.sqrt(float(b2 @ b2))
-    if n < 1e-6:
-        b2 = np.array([-math.sin(yaw), math.cos(yaw), 0.0])
-    else:
-        b2 = b2 / n
-    b1 = cross(b2, b3)
-    return _quat_from_rotmat(np.column_stack([b1, b2, b3]))
-
-
-def _quat_from_rotmat(m):
-    """Return the unit quaternion (w, x, y, z), w >= 0, of a rotation matrix (Shepperd)."""
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    if tr > 0.0:
-        s = 2.0 * math.sqrt(1.0 + tr)
-        q = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s,
-             (m[1, 0] - m[0, 1]) / s]
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-        q = [(m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s,
-             (m[0, 2] + m[2, 0]) / s]
-    elif m[1, 1] > m[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-        q = [(m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s,
-             (m[1, 2] + m[2, 1]) / s]
-    else:
-        s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-        q = [(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s,
-             0.25 * s]
-    q = np.array(q)
-    q /= np.linalg.norm(q)
-    return q if q[0] >= 0.0 else -q
