@@ -1,6 +1,7 @@
 """Flight control: nominal cascade, fault-tolerant reduced-attitude LQR, and the supervisor.
 
-ROS-free (numpy, scipy, python-control). See docs/control.md for the design and its numbers.
+ROS-free (numpy, scipy, python-control; the laws themselves are numba kernels in core.kernels).
+See docs/control.md for the design and its numbers.
 """
 
 from .allocation import MotorEstimate, speeds_for_thrusts, wrench_matrix
