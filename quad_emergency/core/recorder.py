@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from .graph import Component
+from .kernels import scoring as _score
 from .topics import BATTERY, FAULT, SETPOINT, TOUCHDOWN, TRUTH, TRUTH_ROTORS
 
 _EPS_T = 1e-9
@@ -50,10 +51,12 @@ class FlightRecorder(Component):
         self.rows, self.setpoints, self.tilts = [], [], []
         self._next_log = -math.inf
         self._last = None                 # (row, setpoint, tilt) of the newest truth sample
-        self.t_inj = None
-        self.z_inj = None
-        self.max_loss = 0.0
-        self.cos_tilt_min = 1.0
+        self.metrics = np.full(_score.SIZE, np.nan)   # layout in kernels.scoring
+        self.metrics[_score.MAX_LOSS] = 0.0
+        self.metrics[_score.COS_TILT_MIN] = 1.0
+        self.metrics[_score.FAILURE_TIME] = self.failure_time
+        self.metrics[_score.HAS_FAILURE] = 1.0 if self.failure_rotors else 0.0
+        self.metrics[_score.N_BAR:_score.N_BAR + 3] = self.n_bar
         self.setpoint = None
         self.speeds = (0.0, 0.0, 0.0, 0.0)
         self.declared_at = None
@@ -62,7 +65,35 @@ class FlightRecorder(Component):
         self.first_battery = None
         self.touchdown = None
         self.collision = None
-        self.t_first = None
+
+    def _metric(self, key):
+        value = float(self.metrics[key])
+        return None if math.isnan(value) else value
+
+    @property
+    def t_first(self):
+        """Return the time of the first truth sample [s] (None before it)."""
+        return self._metric(_score.T_FIRST)
+
+    @property
+    def t_inj(self):
+        """Return the first truth time at or after the scheduled failure [s] (or None)."""
+        return self._metric(_score.T_INJ)
+
+    @property
+    def z_inj(self):
+        """Return the altitude at :attr:`t_inj` [m] (or None)."""
+        return self._metric(_score.Z_INJ)
+
+    @property
+    def max_loss(self):
+        """Return the largest altitude loss below :attr:`z_inj` so far [m]."""
+        return float(self.metrics[_score.MAX_LOSS])
+
+    @property
+    def cos_tilt_min(self):
+        """Return the smallest cosine of the n_bar tilt since the failure (or the start)."""
+        return float(self.metrics[_score.COS_TILT_MIN])
 
     @property
     def done(self):
@@ -102,19 +133,10 @@ class FlightRecorder(Component):
 
     def _truth(self, s):
         t = s.t
-        if self.t_first is None:
-            self.t_first = t
         p = s.pos_w
-        if self.t_inj is None and self.failure_rotors and t >= self.failure_time - _EPS_T:
-            self.t_inj, self.z_inj = t, float(p[2])
-            self.cos_tilt_min = 1.0
         qw, qx, qy, qz = (float(c) for c in s.quat_wxyz)
-        nx, ny, nz = self.n_bar
-        cos_tilt = 2.0 * (qx * qz - qw * qy) * nx + 2.0 * (qy * qz + qw * qx) * ny \
-            + (1.0 - 2.0 * (qx * qx + qy * qy)) * nz               # (R n_bar)_z
-        self.cos_tilt_min = min(self.cos_tilt_min, cos_tilt)
-        if self.z_inj is not None:
-            self.max_loss = max(self.max_loss, self.z_inj - float(p[2]))
+        state = np.concatenate([p, s.vel_w, s.quat_wxyz])
+        cos_tilt = _score.score_truth(self.metrics, float(t), state)
         row = [t] + [float(c) for c in p] + [float(c) for c in s.vel_w] + [qw, qx, qy, qz] \
             + [float(c) for c in s.omega_b] + list(self.speeds)
         tilt = math.degrees(math.acos(max(-1.0, min(1.0, cos_tilt))))

@@ -218,18 +218,18 @@ class _Normals:
 
 
 class _Ticker:
-    """Sample instants ``t0 + j / rate``; :meth:`due` says whether time ``t`` reached the next."""
+    """Sample instants ``t0 + j / rate``; :meth:`due` says whether time ``t`` reached the next.
+
+    The instants live in a float64 array (t0, period, next) that the compiled loop advances
+    too (:func:`.kernels.plant.ticker_due`).
+    """
 
     def __init__(self, t0, rate):
-        self._t0, self._period, self._next = t0, 1.0 / rate, t0
+        self.tick = np.array([t0, 1.0 / rate, t0])
 
     def due(self, t):
         """Return True (and move on to the following instant) if ``t`` reached the next one."""
-        if t < self._next - _EPS_T:
-            return False
-        j = math.floor((t - self._t0) / self._period + 1e-6) + 1
-        self._next = self._t0 + j * self._period
-        return True
+        return _plant.ticker_due(self.tick, t)
 
 
 _EMPTY = np.zeros(4)

@@ -58,3 +58,21 @@ def perturb_quaternion(q, dx, dy, dz, out):
     z = qz + qw * hz + qx * hy - qy * hx
     n = math.sqrt(w * w + x * x + y * y + z * z)
     out[0], out[1], out[2], out[3] = w / n, x / n, y / n, z / n
+
+
+# -- sample instants -------------------------------------------------------------------------
+TICK_T0, TICK_PERIOD, TICK_NEXT = 0, 1, 2     # a ticker: float64 array (3,)
+EPS_T = 1e-9                                  # [s] tolerance when comparing times
+
+
+@njit
+def ticker_due(tick, t):
+    """Return True (and move ``tick`` on to the following instant) if ``t`` reached the next.
+
+    Sample instants are ``t0 + j period``; ``tick`` holds (t0, period, next) [s].
+    """
+    if t < tick[TICK_NEXT] - EPS_T:
+        return False
+    j = math.floor((t - tick[TICK_T0]) / tick[TICK_PERIOD] + 1e-6) + 1
+    tick[TICK_NEXT] = tick[TICK_T0] + j * tick[TICK_PERIOD]
+    return True
