@@ -326,6 +326,7 @@ class ScenarioResult:
     declared_rotors: tuple = ()
     error: str = None                # message of a divergence, if any
     bus: object = None               # the InProcessBus that ran (components, message counts)
+    engine: str = 'bus'              # who advanced it: 'bus' or 'compiled' (core.fastloop)
 
 
 def initial_state(scenario, vehicle):
@@ -374,8 +375,11 @@ def make_controller(scenario, vehicle, trim_command):
     return FlightController(vehicle, scenario.controller_config)
 
 
+ENGINES = ('auto', 'bus', 'compiled')
+
+
 def run_scenario(scenario, vehicle=None, sim_config=None, controller=None, detector=None,
-                 guidance=None, components=(), slow_latency='measured'):
+                 guidance=None, components=(), slow_latency='measured', engine='auto'):
     """Simulate ``scenario`` in closed loop and return a :class:`ScenarioResult`.
 
     The simulator, the detector (or the oracle), the setpoint source and the controller are
@@ -404,9 +408,15 @@ def run_scenario(scenario, vehicle=None, sim_config=None, controller=None, detec
         More components on the bus (e.g. the landing-spot selector and the planner).
     slow_latency : float or 'measured'
         Delay of the slow components' outputs (see :class:`~.graph.InProcessBus`).
+    engine : {'auto', 'bus', 'compiled'}
+        Who advances the bus: ``bus.run`` step by step, or the compiled loop between the
+        steps that need Python (:class:`~.fastloop.FastLoop`; the same flight, faster);
+        ``auto`` takes the compiled loop where the graph allows it (:func:`.fastloop.
+        unsupported`), ``compiled`` insists (ValueError naming why not).
     """
     from .components import (ControllerComponent, DetectorComponent, OracleDetectorComponent,
                              ScenarioSetpointComponent, SimulatorComponent)
+    from .fastloop import FastLoop, unsupported
     from .graph import InProcessBus
     from .recorder import FlightRecorder
     from .sim import Touchdown
@@ -445,11 +455,16 @@ def run_scenario(scenario, vehicle=None, sim_config=None, controller=None, detec
     recorder = FlightRecorder(rotors, scenario.failure_time, n_bar, scenario.log_rate,
                               obstacles)
     parts.append(recorder)
+    if engine not in ENGINES:
+        raise ValueError(f'engine must be one of {", ".join(ENGINES)}, got {engine!r}')
     bus = InProcessBus(parts, slow_latency=slow_latency)
+    driver = bus
+    if engine == 'compiled' or (engine == 'auto' and unsupported(parts) is None):
+        driver = FastLoop(bus)
     error = None
     wall0 = time.perf_counter()
     try:
-        bus.run(until=scenario.duration, stop=lambda: recorder.done)
+        driver.run(until=scenario.duration, stop=lambda: recorder.done)
     except (SimulationDiverged, ArithmeticError, _control_error()) as exc:
         error = f'{type(exc).__name__}: {exc}'
     wall = time.perf_counter() - wall0
@@ -461,7 +476,7 @@ def run_scenario(scenario, vehicle=None, sim_config=None, controller=None, detec
         setpoints=np.array(recorder.setpoints), tilt=np.array(recorder.tilts),
         touchdown=None if td is None else Touchdown(td.t, tuple(td.pos_w), tuple(td.vel_w)),
         fault_declared_at=recorder.declared_at, declared_rotors=recorder.declared,
-        error=error, bus=bus)
+        error=error, bus=bus, engine='bus' if driver is bus else 'compiled')
     result.summary = build_summary(result, recorder.context(wall))
     return result
 

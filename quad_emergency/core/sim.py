@@ -205,16 +205,27 @@ class _Normals:
 
     def __init__(self, rng, width, block=1024):
         self._rng, self._width, self._block = rng, width, block
-        self._rows, self._i = [], 0
+        self._rows, self._i = np.empty((0, width)), 0
 
-    def next(self):
-        """Return the next row (an ndarray of ``width`` floats; do not modify)."""
+    def ready(self):
+        """Draw the next block if this one is used up; return (rows, index of the next row).
+
+        The compiled loop reads rows from here and hands the index back (:meth:`advance`).
+        """
         if self._i == len(self._rows):
             self._rows = self._rng.standard_normal((self._block, self._width))
             self._i = 0
-        row = self._rows[self._i]
-        self._i += 1
-        return row
+        return self._rows, self._i
+
+    def advance(self, index):
+        """Set the index of the next row (after the compiled loop used rows up to it)."""
+        self._i = int(index)
+
+    def next(self):
+        """Return the next row (an ndarray of ``width`` floats; do not modify)."""
+        rows, i = self.ready()
+        self._i = i + 1
+        return rows[i]
 
 
 class _Ticker:

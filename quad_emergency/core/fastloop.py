@@ -1,0 +1,290 @@
+"""Drive an in-process bus with the compiled closed loop between the steps that need Python.
+
+:class:`FastLoop` takes the components of a simulated flight on an
+:class:`~quad_emergency.core.graph.InProcessBus` and advances them with
+:func:`quad_emergency.core.kernels.closed_loop.run`: the same kernels, the same order of
+delivery, the same random streams as ``bus.run``, so a flight is the same flight either way
+(test/test_reference_trajectories.py holds both to the stored references). Python runs:
+
+* the setpoint source at its ticks and the recorder at its log ticks (their samples are built
+  from the loop's arrays and delivered to their subscribers, as the bus would);
+* a whole ``bus.spin_once`` for a step that needs the graph: a scheduled failure, the oracle's
+  declaration, ground contact, a diverging state (the loop stops before such a step).
+
+Supported graphs (:func:`unsupported` says why another one is not): the simulator (every
+sample published, wind without turbulence or gusts), an optional oracle detector, a scenario
+setpoint source, the controller node with a
+:class:`~quad_emergency.core.control.FlightController` and the recorder. A graph with the
+detector node, the guidance or slow components runs on the bus alone.
+"""
+
+import math
+
+import numpy as np
+
+from .control.supervisor import FAULT_TOLERANT
+from .components import (ControllerComponent, OracleDetectorComponent,
+                         ScenarioSetpointComponent, SimulatorComponent)
+from .kernels import closed_loop as _loop
+from .recorder import FlightRecorder
+from .signals import BatterySample, ImuSample, OdometrySample, RotorSpeeds
+from .topics import BATTERY, IMU, ODOM, ROTOR_SPEEDS, SETPOINT, TRUTH, TRUTH_ROTORS
+
+_ROLES = {SimulatorComponent: 'sim', OracleDetectorComponent: 'oracle',
+          ScenarioSetpointComponent: 'setpoint', ControllerComponent: 'controller',
+          FlightRecorder: 'recorder'}
+#: steps per kernel call at most (bounds the time between checks of the stop condition)
+CHUNK = 100_000
+
+
+def unsupported(components):
+    """Return why these components cannot run on the compiled loop, or None if they can."""
+    from .control import FlightController
+    roles = {}
+    for c in components:
+        role = _ROLES.get(type(c))
+        if role is None:
+            return f'{type(c).__name__} ({c.name}) is not part of the compiled loop'
+        if role in roles:
+            return f'two {role} components'
+        roles[role] = c
+    for role in ('sim', 'setpoint', 'controller', 'recorder'):
+        if role not in roles:
+            return f'no {role} component'
+    sim_comp = roles['sim']
+    if any(e.period is not None for e in (sim_comp._odom, sim_comp._battery, sim_comp._truth)):
+        return 'the simulator component decimates its outputs'
+    if sim_comp.sim._wind_varies:
+        return 'turbulence or gusts (the wind is updated in Python)'
+    if type(roles['controller'].controller) is not FlightController:
+        return 'the controller is not a FlightController'
+    if any(c.period for c in components):
+        return 'a component with a periodic tick'
+    return None
+
+
+class FastLoop:
+    """Run a supported bus (see :func:`unsupported`) with the compiled loop.
+
+    Parameters
+    ----------
+    bus : InProcessBus
+
+    Raises
+    ------
+    ValueError
+        If the bus's components are not supported (the message says why).
+    """
+
+    def __init__(self, bus):
+        why = unsupported(bus.components)
+        if why:
+            raise ValueError(f'the compiled loop cannot run this graph: {why}')
+        self.bus = bus
+        by_role = {_ROLES[type(c)]: c for c in bus.components}
+        self.sim_comp = by_role['sim']
+        self.sim = self.sim_comp.sim
+        self.oracle = by_role.get('oracle')
+        self.setpoint_comp = by_role['setpoint']
+        self.ctrl_comp = by_role['controller']
+        self.fc = self.ctrl_comp.controller
+        self.recorder = by_role['recorder']
+        self.kernel_steps = 0          # steps taken by the compiled loop
+        self.bus_steps = 0             # steps taken by the bus (events)
+        self.calls = 0                 # kernel calls
+        sim = self.sim
+        self._streams = (sim._noise_imu[0], sim._noise_imu[1], sim._noise_odom,
+                         sim._noise_esc)
+        self._tickers = (sim._ticks['imu'], sim._ticks['odom'], sim._ticks['esc'])
+
+    # -- state between Python objects and the loop's arrays ---------------------------------
+    def _load(self):
+        """Copy the objects' state into the loop's arrays (after the bus stepped)."""
+        sim, c = self.sim, self.sim.config
+        sv = np.zeros(_loop.SIM_SIZE)
+        sv[_loop.T], sv[_loop.T_BASE], sv[_loop.N_BASE] = sim._t, sim._t_base, sim._n_base
+        sv[_loop.DT], sv[_loop.ENERGY], sv[_loop.POWER] = c.dt, sim._energy, sim._power
+        sv[_loop.CAPACITY], sv[_loop.STOP_SPEED] = c.battery_energy, c.motor_stop_speed
+        sv[_loop.GROUND], sv[_loop.STEPS] = c.ground_height, sim._steps
+        sv[_loop.NOISY] = 1.0 if c.noise else 0.0
+        sv[_loop.GYRO_SD:_loop.ESC_SD + 1] = (c.gyro_noise, c.accel_noise, c.position_noise,
+                                              c.velocity_noise, c.attitude_noise,
+                                              c.rate_noise, c.esc_noise)
+        self.sv = sv
+        self.s = sim._s.copy()
+        self.sim_cmd = np.array(sim._cmd, dtype=float)
+        self.ticks = np.array([tk.tick for tk in self._tickers])
+        self.idx = np.array([n._i for n in self._streams], dtype=np.int64)
+        self.rows = [n._rows for n in self._streams]
+        self.imu, self.odom, self.esc = np.full(7, np.nan), np.full(14, np.nan), \
+            np.full(5, np.nan)                       # NaN stamps: not sampled by the loop yet
+        self._fresh = 0                              # loop steps since this load
+        self._loaded = True
+        fc, comp = self.fc, self.ctrl_comp
+        cv = np.full(_loop.CTRL_SIZE, np.nan)
+        cv[_loop.T_LAST] = np.nan if fc.t_last is None else fc.t_last
+        cv[_loop.PERIOD] = fc.period
+        cv[_loop.MODE] = 1.0 if fc.mode == FAULT_TOLERANT else 0.0
+        cv[_loop.NEXT_TICK], cv[_loop.CONTROL_PERIOD] = comp.next_tick, comp._control_period
+        self._set_setpoint(cv, comp.setpoint)
+        cv[_loop.CMD_T] = np.nan if self.sim_comp.command_t is None else \
+            self.sim_comp.command_t
+        self.cv = cv
+        self.cmd_held = np.array(self.sim_comp.command, dtype=float)
+        self.fc_command = np.array(fc.command, dtype=float)
+        ft = fc.fault_tolerant if cv[_loop.MODE] == 1.0 else None
+        self._ft = ft
+        if ft is None:
+            self.f_args = (np.zeros(1), np.zeros((1, 1)), np.zeros(1), np.zeros(1))
+        else:
+            self.f_args = (ft.cfg, ft.schedule.table, ft.state, ft._diag)
+
+    @staticmethod
+    def _set_setpoint(cv, sp):
+        if sp is None:
+            cv[_loop.SP_T] = np.nan
+            return
+        cv[_loop.SP_T] = sp.t
+        cv[_loop.SP_POS:_loop.SP_POS + 3] = sp.pos_w
+        cv[_loop.SP_VEL:_loop.SP_VEL + 3] = sp.vel_w
+
+    def _odometry(self):
+        o = self.odom.copy()
+        return OdometrySample(float(o[0]), o[1:4], o[4:7], o[7:11], o[11:14])
+
+    def _truth(self):
+        s = self.s.copy()
+        return OdometrySample(float(self.sv[_loop.T]), s[0:3], s[3:6], s[6:10], s[10:13])
+
+    def _battery(self):
+        c, sv = self.sim.config, self.sv
+        return BatterySample(float(sv[_loop.T]), max(0.0, c.battery_energy - sv[_loop.ENERGY]),
+                             c.battery_energy, c.battery_voltage, float(sv[_loop.POWER]))
+
+    def _store(self):
+        """Copy the loop's arrays back into the objects (before the bus steps, at the end)."""
+        sim, sv = self.sim, self.sv
+        sim._s = self.s.copy()
+        sim._t, sim._n_base = float(sv[_loop.T]), int(sv[_loop.N_BASE])
+        sim._energy, sim._power = float(sv[_loop.ENERGY]), float(sv[_loop.POWER])
+        sim._steps, sim._cmd = int(sv[_loop.STEPS]), self.sim_cmd.copy()
+        for tk, row in zip(self._tickers, self.ticks):
+            tk.tick[:] = row
+        for n, i in zip(self._streams, self.idx):
+            n.advance(i)
+        comp = self.sim_comp
+        if not math.isnan(self.imu[0]):
+            sim._imu = ImuSample(float(self.imu[0]), self.imu[1:4].copy(), self.imu[4:7].copy())
+            comp._seen[IMU] = sim._imu.t
+        if not math.isnan(self.esc[0]):
+            sim._esc = RotorSpeeds(float(self.esc[0]), self.esc[1:5].copy())
+            comp._seen[ROTOR_SPEEDS] = sim._esc.t
+        cv, fc = self.cv, self.fc
+        if not math.isnan(self.odom[0]):
+            sim._odom = self._odometry()
+            comp._seen[ODOM] = sim._odom.t
+            self.ctrl_comp.odom = sim._odom
+            self.setpoint_comp.last_t = sim._odom.t
+        comp.command = self.cmd_held.copy()
+        comp.command_t = None if math.isnan(cv[_loop.CMD_T]) else float(cv[_loop.CMD_T])
+        self.ctrl_comp.next_tick = float(cv[_loop.NEXT_TICK])
+        if not math.isnan(cv[_loop.T_LAST]):
+            fc.t_last = float(cv[_loop.T_LAST])
+            (self._ft or fc.nominal)._has_status = True
+        fc.command = self.fc_command.copy()
+        if self._fresh:                         # the recorder's newest truth sample
+            self._deliver([(BATTERY, self._battery()),
+                           (TRUTH_ROTORS, RotorSpeeds(sim._t, sim._s[13:17].copy())),
+                           (TRUTH, self._truth())])
+        self.bus.t = sim._t
+
+    def _deliver(self, samples):
+        """Deliver the simulator's samples to their subscribers as the bus does.
+
+        Counted in :meth:`_advance` (one per loop step), not here.
+        """
+        self.bus._queue.extend(samples)
+        self.bus._deliver(float(self.sv[_loop.T]))
+
+    # -- running ----------------------------------------------------------------------------
+    def run(self, until, stop=None):
+        """Advance to time ``until`` [s] or until ``stop()``; return the end time [s].
+
+        Raises whatever ``bus.spin_once`` raises in a step it takes (SimulationDiverged, the
+        controller's ControlDesignError), and ControlDesignError for a non-finite command
+        inside the loop, with the bus's message.
+        """
+        bus = self.bus
+        if bus.t is None:
+            bus.start()
+        while self.ctrl_comp.setpoint is None and bus.t < until - 1e-9 and \
+                not (stop and stop()):
+            bus.spin_once()                      # the loop extrapolates a setpoint it has
+            self.bus_steps += 1
+        self._load()
+        try:
+            while bus.t < until - 1e-9 and not (stop and stop()):
+                code, taken = self._advance(until)
+                if code & _loop.STOP_COMMAND:
+                    from .control import ControlDesignError
+                    raise ControlDesignError(
+                        f'non-finite rotor command at t = {self.cv[_loop.T_LAST]}: '
+                        f'{self.fc_command.tolist()}')
+                if code & _loop.STOP_NOISE:
+                    for k, n in enumerate(self._streams):
+                        n.advance(self.idx[k])
+                        self.rows[k], self.idx[k] = n.ready()
+                if code & _loop.STOP_LOG:
+                    t = float(self.sv[_loop.T])
+                    self._deliver([(BATTERY, self._battery()),
+                                   (TRUTH_ROTORS, RotorSpeeds(t, self.s[13:17].copy())),
+                                   (TRUTH, self._truth())])
+                if code & _loop.STOP_SETPOINT:
+                    self._setpoint_tick()
+                if code & _loop.STOP_BUS:
+                    self._store()
+                    self._loaded = False
+                    bus.spin_once()
+                    self.bus_steps += 1
+                    self._load()
+                else:
+                    bus.t = float(self.sv[_loop.T])
+        finally:
+            if self._loaded:                    # not after a bus step that raised
+                self._store()
+        return bus.t
+
+    def _advance(self, until):
+        sim, cv = self.sim, self.cv
+        events = sim._events
+        oracle = self.oracle
+        code, taken = _loop.run(
+            sim._vp, self.sv, self.s, self.sim_cmd, sim._wind_a, sim._eff_a, sim._running,
+            sim._gyro_bias, sim._accel_bias, self.ticks, self.rows[0], self.rows[1],
+            self.rows[2], self.rows[3], self.idx, self.imu, self.odom, self.esc, cv,
+            self.cmd_held, self.fc_command, self.fc.nominal.cfg, self.fc.nominal.state,
+            self.fc.nominal._diag, *self.f_args, self.fc.motor.state, self.recorder.metrics,
+            float(until), CHUNK, events[0].t if events else math.inf,
+            oracle.at if oracle is not None and not oracle.done else math.inf,
+            float(self.setpoint_comp._tick.next), float(self.recorder._next_log))
+        self.calls += 1
+        self.kernel_steps += taken
+        self._fresh += taken
+        counts = self.bus.counts
+        for name in (IMU, ODOM, ROTOR_SPEEDS, BATTERY, TRUTH, TRUTH_ROTORS):
+            counts[name] = counts.get(name, 0) + taken
+        return code, taken
+
+    def _setpoint_tick(self):
+        """Give the setpoint source the step's odometry and deliver its setpoint."""
+        odom = self._odometry()
+        out = self.setpoint_comp.handle(ODOM, odom, odom.t)
+        self.bus.counts[SETPOINT] = self.bus.counts.get(SETPOINT, 0) + len(out)
+        for name, sample in out:
+            for c in self.bus.subscribers.get(name, ()):
+                c.handle(name, sample, odom.t)
+            if name == SETPOINT:
+                self._set_setpoint(self.cv, sample)
+
+
+__all__ = ['CHUNK', 'FastLoop', 'unsupported']

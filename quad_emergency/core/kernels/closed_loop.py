@@ -1,0 +1,214 @@
+"""The closed loop compiled: vehicle, sensors, flight controller and scoring for many steps.
+
+:func:`run` advances what the in-process bus would do in one ``spin_once`` per step for the
+graph of a simulated flight without a detector node (simulator, scenario setpoints, the
+controller, the recorder; :mod:`quad_emergency.core.fastloop` wires it), in the same order
+and with the same kernels:
+
+1. the vehicle: command limit, RK4 step, ESC cut-off (:func:`.plant.step`), time;
+2. the sensors due at the new time, with the simulator's own noise rows;
+3. the odometry to the controller when its tick is due: the setpoint extrapolated
+   ``pos + vel (t - t_sp)``, the flight controller's rate gate, the nominal or the
+   fault-tolerant law (:func:`.nominal.update`, :func:`.fault_tolerant.update`), the command
+   held for the next step;
+4. the truth to the recorder's score (:func:`.scoring.score_truth`).
+
+It returns to Python (:data:`STOP_*` bits) *before* a step that needs the bus (a scheduled
+failure, the oracle's declaration, ground contact, a non-finite state: the state is left as
+it was), when a noise block is used up (before the step), and *after* a step whose odometry
+reaches the setpoint source's tick or whose truth reaches the recorder's log tick (Python
+delivers those samples), on a non-finite command, at ``until`` or after ``max_steps``.
+"""
+
+import math
+
+import numpy as np
+
+from . import fault_tolerant as _ft
+from . import nominal as _nominal
+from .jit import njit
+from .plant import EPS_T, TICK_NEXT, add_noise, limit_command, perturb_quaternion, step, \
+    ticker_due
+from .rigid_body import specific_force
+from .scoring import score_truth
+
+# stop bits
+STOP_UNTIL = 1        # time reached ``until`` or the step budget is spent
+STOP_BUS = 2          # the next step needs the bus (not taken)
+STOP_NOISE = 4        # a noise block is used up (next step not taken)
+STOP_SETPOINT = 8     # the step's odometry reached the setpoint tick (step taken)
+STOP_LOG = 16         # the step's truth reached the log tick (step taken)
+STOP_COMMAND = 32     # the controller returned a non-finite command (step taken)
+
+# simulator scalars ``sv``
+T, T_BASE, N_BASE, DT, ENERGY, POWER, CAPACITY, STOP_SPEED, GROUND, STEPS, NOISY = range(11)
+GYRO_SD, ACCEL_SD, POS_SD, VEL_SD, ATT_SD, RATE_SD, ESC_SD = range(11, 18)
+SIM_SIZE = 18
+# sensor streams (rows of ``ticks``, entries of ``idx``)
+IMU, ODOM, ESC = 0, 1, 2
+GYRO_ROW, ACCEL_ROW, ODOM_ROW, ESC_ROW = 0, 1, 2, 3
+# controller scalars ``cv``
+T_LAST = 0            # [s] the flight controller's last law call; NaN: none
+PERIOD = 1            # [s] its rate gate
+MODE = 2              # 0 nominal, 1 fault-tolerant
+NEXT_TICK = 3         # [s] the controller node's next tick on odometry stamps
+CONTROL_PERIOD = 4    # [s] between those ticks
+SP_T = 5              # [s] stamp of the setpoint in force
+SP_POS = 6            # 3 values [m; world ENU]
+SP_VEL = 9            # 3 values [m/s; world ENU]
+CMD_T = 12            # [s] stamp of the newest command; NaN: none
+CTRL_SIZE = 13
+
+
+@njit
+def _sample_sensors(vp, sv, s, wind_w, eff, gyro_bias, accel_bias, ticks, gyro_rows,
+                    accel_rows, odom_rows, esc_rows, idx, zero, imu, odom, esc):
+    """Take the samples due at ``sv[T]`` (as Simulator does); return True for new odometry."""
+    t = sv[T]
+    noisy = sv[NOISY] != 0.0
+    if ticker_due(ticks[IMU], t):
+        imu[0] = t
+        sf = np.empty(3)
+        specific_force(vp, s, wind_w, eff, sf)
+        if noisy:
+            add_noise(s[10:13], gyro_bias, sv[GYRO_SD], gyro_rows[idx[GYRO_ROW]], imu[1:4])
+            add_noise(sf, accel_bias, sv[ACCEL_SD], accel_rows[idx[ACCEL_ROW]], imu[4:7])
+            idx[GYRO_ROW] += 1
+            idx[ACCEL_ROW] += 1
+        else:
+            imu[1:4] = s[10:13]
+            imu[4:7] = sf
+    new_odom = ticker_due(ticks[ODOM], t)
+    if new_odom:
+        odom[0] = t
+        if noisy:
+            n = odom_rows[idx[ODOM_ROW]]
+            idx[ODOM_ROW] += 1
+            add_noise(s[0:3], zero, sv[POS_SD], n[0:3], odom[1:4])
+            add_noise(s[3:6], zero, sv[VEL_SD], n[3:6], odom[4:7])
+            sa = sv[ATT_SD]
+            perturb_quaternion(s[6:10], sa * n[6], sa * n[7], sa * n[8], odom[7:11])
+            add_noise(s[10:13], zero, sv[RATE_SD], n[9:12], odom[11:14])
+        else:
+            odom[1:14] = s[0:13]
+    if ticker_due(ticks[ESC], t):
+        esc[0] = t
+        if noisy:
+            add_noise(s[13:17], zero, sv[ESC_SD], esc_rows[idx[ESC_ROW]], esc[1:5])
+            idx[ESC_ROW] += 1
+        else:
+            esc[1:5] = s[13:17]
+    return new_odom
+
+
+@njit
+def _blocks_left(sv, ticks, t_next, gyro_rows, odom_rows, esc_rows, idx):
+    """Return False if a sensor due at ``t_next`` [s] has no noise row left."""
+    if sv[NOISY] == 0.0:
+        return True
+    if t_next >= ticks[IMU, TICK_NEXT] - EPS_T and \
+            (idx[GYRO_ROW] >= gyro_rows.shape[0] or idx[ACCEL_ROW] >= gyro_rows.shape[0]):
+        return False
+    if t_next >= ticks[ODOM, TICK_NEXT] - EPS_T and idx[ODOM_ROW] >= odom_rows.shape[0]:
+        return False
+    if t_next >= ticks[ESC, TICK_NEXT] - EPS_T and idx[ESC_ROW] >= esc_rows.shape[0]:
+        return False
+    return True
+
+
+@njit
+def _control(vp, cv, odom, cmd_held, fc_command, n_cfg, n_state, n_diag, f_cfg, f_table,
+             f_state, f_diag, motor):
+    """The controller node on new odometry: tick, rate gate, law; False on a bad command."""
+    t = odom[0]
+    if t < cv[NEXT_TICK] - EPS_T:
+        return True
+    dt_sp = max(0.0, t - cv[SP_T])
+    sp = np.empty(3)
+    for j in range(3):
+        sp[j] = cv[SP_POS + j] + cv[SP_VEL + j] * dt_sp
+    vel_ff = cv[SP_VEL:SP_VEL + 3]
+    t_last = cv[T_LAST]
+    if t_last != t_last or not (t - t_last < cv[PERIOD] - 1e-6):
+        cv[T_LAST] = t
+        cmd = np.empty(4)
+        pos, vel, quat, omega = odom[1:4], odom[4:7], odom[7:11], odom[11:14]
+        if cv[MODE] == 1.0:
+            _ft.update(vp, f_cfg, f_table, f_state, motor, t, pos, vel, quat, omega, sp,
+                       vel_ff, cmd, f_diag)
+        else:
+            _nominal.update(vp, n_cfg, n_state, motor, t, pos, vel, quat, omega, sp, vel_ff,
+                            np.zeros(3), cmd, n_diag)
+        for i in range(4):
+            if not math.isfinite(cmd[i]):
+                fc_command[:] = cmd
+                return False
+        fc_command[:] = cmd
+    cmd_held[:] = fc_command
+    cv[CMD_T] = t
+    cv[NEXT_TICK] = t + cv[CONTROL_PERIOD]
+    return True
+
+
+@njit
+def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, gyro_rows,
+        accel_rows, odom_rows, esc_rows, idx, imu, odom, esc, cv, cmd_held, fc_command,
+        n_cfg, n_state, n_diag, f_cfg, f_table, f_state, f_diag, motor, metrics, until,
+        max_steps, next_event_t, oracle_at, setpoint_next, log_next):
+    """Advance the closed loop (see the module docstring); return (stop bits, steps taken).
+
+    Every array is updated in place: ``s`` (17) the truth state, ``sv`` the simulator
+    scalars, ``sim_cmd`` (4) the limited command of the last step, ``ticks`` (3, 3) and
+    ``idx`` (4) the sample instants and noise-row indices, ``imu`` (7), ``odom`` (14) and
+    ``esc`` (5) the latest samples (stamp first), ``cv`` the controller scalars,
+    ``cmd_held`` (4) the command the vehicle holds, ``fc_command`` (4) the flight
+    controller's last output, the laws' state vectors and ``motor``, and ``metrics``.
+    Thresholds [s]: ``until`` (stop when reached), ``next_event_t`` (a failure scheduled),
+    ``oracle_at`` (the oracle's declaration), ``setpoint_next`` and ``log_next`` (the
+    setpoint source's and the recorder's next ticks); ``inf`` for none.
+    """
+    s_new = np.empty(17)
+    sf = np.empty(3)
+    cmd_lim = np.empty(4)
+    zero = np.zeros(4)
+    dt = sv[DT]
+    taken = 0
+    while taken < max_steps:
+        t = sv[T]
+        if t >= until - EPS_T:
+            return STOP_UNTIL, taken
+        t_next = sv[T_BASE] + (sv[N_BASE] + 1.0) * dt
+        if next_event_t <= t + EPS_T or t_next >= oracle_at - EPS_T:
+            return STOP_BUS, taken
+        if not _blocks_left(sv, ticks, t_next, gyro_rows, odom_rows, esc_rows, idx):
+            return STOP_NOISE, taken
+        if sv[ENERGY] >= sv[CAPACITY]:
+            limit_command(vp, zero, running, cmd_lim)       # the battery is empty
+        else:
+            limit_command(vp, cmd_held, running, cmd_lim)
+        energy = step(vp, s, dt, cmd_lim, wind_w, eff, sv[STOP_SPEED], s_new, sf)
+        if (s_new[2] <= sv[GROUND] and s_new[5] < 0.0) or \
+                not math.isfinite(s_new[2] + s_new[10] + s_new[11] + s_new[12]):
+            return STOP_BUS, taken                          # contact or divergence: the bus
+        s[:] = s_new
+        sim_cmd[:] = cmd_lim
+        sv[ENERGY] += energy
+        sv[POWER] = energy / dt
+        sv[N_BASE] += 1.0
+        sv[T] = sv[T_BASE] + sv[N_BASE] * dt
+        sv[STEPS] += 1.0
+        taken += 1
+        stop = 0
+        if _sample_sensors(vp, sv, s, wind_w, eff, gyro_bias, accel_bias, ticks, gyro_rows,
+                           accel_rows, odom_rows, esc_rows, idx, zero, imu, odom, esc):
+            if odom[0] >= setpoint_next - EPS_T:
+                stop |= STOP_SETPOINT
+            if not _control(vp, cv, odom, cmd_held, fc_command, n_cfg, n_state, n_diag,
+                            f_cfg, f_table, f_state, f_diag, motor):
+                return stop | STOP_COMMAND, taken
+        score_truth(metrics, sv[T], s)
+        if sv[T] >= log_next - EPS_T:
+            stop |= STOP_LOG
+        if stop:
+            return stop, taken
+    return STOP_UNTIL, taken

@@ -1,0 +1,68 @@
+"""The compiled closed loop (core.fastloop) flies the same flight as the bus, step for step."""
+
+import numpy as np
+import pytest
+
+from quad_emergency.core.scenario import load_scenario, run_scenario
+
+#: summary entries that measure the computer, not the flight
+WALL = ('wall_time', 'real_time_factor')
+
+
+def _both(scenario, **kwargs):
+    bus = run_scenario(scenario, engine='bus', **kwargs)
+    fast = run_scenario(scenario, engine='compiled', **kwargs)
+    assert (bus.engine, fast.engine) == ('bus', 'compiled')
+    return bus, fast
+
+
+def _same_flight(bus, fast):
+    np.testing.assert_array_equal(fast.log, bus.log)
+    np.testing.assert_array_equal(fast.setpoints, bus.setpoints)
+    np.testing.assert_array_equal(fast.tilt, bus.tilt)
+    assert fast.error == bus.error
+    for key, value in bus.summary.items():
+        if key not in WALL:
+            assert fast.summary[key] == value, key
+
+
+@pytest.mark.parametrize('name, overrides', [
+    ('step', dict(noise=True, seed=4, duration=6.0)),
+    ('failure_at_hover', dict(noise=True, seed=2, duration=5.0, detection='oracle')),
+    ('failure_in_cruise', dict(noise=True, seed=1, duration=6.0, detection='oracle')),
+    ('nominal_hover', dict(noise=True, seed=1, duration=3.0, detection='oracle')),
+])
+def test_the_compiled_loop_flies_the_bus_flight_to_the_last_bit(vehicle, name, overrides):
+    bus, fast = _both(load_scenario(name).with_overrides(**overrides), vehicle=vehicle)
+    _same_flight(bus, fast)
+    assert fast.summary['sim_time'] == bus.summary['sim_time'] > 2.9
+
+
+def test_a_crash_landing_touches_down_at_the_same_instant(vehicle):
+    # two opposite rotors fail at 12 m and the oracle never tells: the vehicle falls
+    sc = load_scenario('failure_at_hover').with_overrides(
+        start=(0.0, 0.0, 12.0), failure_time=0.5, duration=10.0, detection='oracle',
+        detection_delay=30.0, noise=True, seed=5)
+    bus, fast = _both(sc, vehicle=vehicle)
+    assert bus.touchdown is not None and bus.summary['outcome'] == 'crashed'
+    assert fast.touchdown == bus.touchdown
+    _same_flight(bus, fast)
+
+
+def test_graphs_outside_the_loop_run_on_the_bus_or_are_refused_by_name(vehicle):
+    detector = load_scenario('failure_at_hover').with_overrides(
+        duration=0.5, failure_time=0.2, detection='detector')
+    assert run_scenario(detector, vehicle, engine='auto').engine == 'bus'
+    with pytest.raises(ValueError, match='DetectorComponent'):
+        run_scenario(detector, vehicle, engine='compiled')
+    with pytest.raises(ValueError, match='engine must be one of'):
+        run_scenario(detector, vehicle, engine='fast')
+
+
+def test_turbulence_stays_on_the_bus(vehicle):
+    from quad_emergency.core.sim import load_sim_config
+    sc = load_scenario('step').with_overrides(duration=0.5)
+    windy = load_sim_config().with_overrides(turbulence_std=(0.5, 0.5, 0.1))
+    assert run_scenario(sc, vehicle, sim_config=windy).engine == 'bus'
+    with pytest.raises(ValueError, match='turbulence'):
+        run_scenario(sc, vehicle, sim_config=windy, engine='compiled')
