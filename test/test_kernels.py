@@ -56,7 +56,8 @@ def test_free_fall_from_rest_follows_the_closed_form(vehicle):
     vp = params.pack_vehicle(vehicle)
     s = make_state((0.0, 0.0, 100.0))
     out, sf = np.empty(17), np.empty(3)
-    rigid_body.rk4(vp, s, 0.1, np.zeros(4), np.zeros(3), np.ones(4), out, sf)
+    rigid_body.rk4(vp, s, 0.1, np.zeros(4), np.zeros(3), np.ones(4), out, sf,
+                   np.empty(rigid_body.RK4_WORK))
     # z = z0 - g t^2 / 2 but for the drag of the speed gained within the step...
     assert abs(out[2] - (100.0 - 0.5 * vehicle.gravity * 0.01)) < 1e-3
     np.testing.assert_allclose(sf, 0.0, atol=0)                      # ...and nothing to feel

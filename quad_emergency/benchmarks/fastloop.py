@@ -91,13 +91,45 @@ def measure(quick=False):
                            ('closed_loop_detector_x', 'detector')):
         sc = load_scenario('failure_at_hover').with_overrides(
             duration=duration, detection=detection, noise=True)
-        rtf = []
-        for _ in range(1 if quick else 3):
-            res = run_scenario(sc, vehicle, controller=FlightController(
-                vehicle, schedules=base.schedules))
-            rtf.append(res.summary['real_time_factor'])
-        out[key] = statistics.median(rtf)
+        out[key] = _closed_loop(run_scenario, sc, vehicle, FlightController, base,
+                                1 if quick else 3, {})
+    try:        # the compiled loop (absent before it was built)
+        compiled = {'engine': 'compiled'}
+        sc = load_scenario('failure_at_hover').with_overrides(
+            duration=duration, detection='oracle', noise=True)
+        out['compiled_oracle_x'] = _closed_loop(run_scenario, sc, vehicle, FlightController,
+                                                base, 1 if quick else 3, compiled)
+        after = sc.with_overrides(failure_time=0.0, detection_delay=0.0)
+        out['compiled_after_x'] = _closed_loop(run_scenario, after, vehicle,
+                                               FlightController, base, 1 if quick else 3,
+                                               compiled)
+        out['many_runs_x'] = _many_runs(run_scenario, sc, vehicle, FlightController, base,
+                                        4 if quick else 12)
+    except TypeError:
+        pass
     return out
+
+
+def _closed_loop(run_scenario, scenario, vehicle, controller_class, base, runs, kwargs):
+    """Return the median real-time factor of ``runs`` runs (schedules prebuilt: set-up)."""
+    rtf = []
+    for _ in range(runs):
+        res = run_scenario(scenario, vehicle, controller=controller_class(
+            vehicle, schedules=base.schedules), **kwargs)
+        rtf.append(res.summary['real_time_factor'])
+    return statistics.median(rtf)
+
+
+def _many_runs(run_scenario, scenario, vehicle, controller_class, base, runs):
+    """Return simulated seconds per wall second over ``runs`` seeds, set-up included."""
+    t0 = time.perf_counter()
+    simulated = 0.0
+    for seed in range(runs):
+        res = run_scenario(scenario.with_overrides(seed=seed), vehicle,
+                           controller=controller_class(vehicle, schedules=base.schedules),
+                           engine='compiled')
+        simulated += res.summary['sim_time']
+    return simulated / (time.perf_counter() - t0)
 
 
 def _baseline(quick):
@@ -134,6 +166,9 @@ ROWS = (
     ('ft_update_us', 'fault-tolerant law (R4 failed), one update (us)', False),
     ('closed_loop_oracle_x', 'closed loop, R4 fails, oracle (x real time)', True),
     ('closed_loop_detector_x', 'closed loop, R4 fails, detector (x real time)', True),
+    ('compiled_oracle_x', 'compiled loop, R4 fails at 2 s, oracle (x real time)', True),
+    ('compiled_after_x', 'compiled loop after the detection (FT law from t = 0)', True),
+    ('many_runs_x', 'many runs, compiled, oracle (simulated s per wall s, 1 core)', True),
     ('startup_s', 'import + first calls (s; compile or cache load)', False),
 )
 
@@ -151,17 +186,25 @@ def run(quick=False):
             ratio = ''
         else:
             ratio = f'{(new / old) if higher_better else (old / new):.1f}x'
+        if key not in now:
+            continue
         rows.append((label, '' if old is None else f'{old:.2f}', f'{new:.2f}', ratio))
     table = md_table(('case', f'numpy ({BASELINE_COMMIT})', 'compiled kernels', 'speed-up'),
                      rows)
-    best = now['closed_loop_detector_x']
-    verdict = 'reached' if best >= GOAL_CLOSED else 'NOT reached'
+    armed = now['closed_loop_detector_x']
+    after = now['compiled_after_x']
     load = ', '.join(f'{v:.1f}' for v in os.getloadavg())
     note = '' if why is None else f'\n\nBaseline: {why}.'
     return (f'Load average during the run: {load}.\n\n{table}{note}\n\n'
-            f'Goal: closed loop with the detector armed >= {GOAL_CLOSED:g}x real time: '
-            f'**{verdict}** ({best:.1f}x). The kernels are called per step from the Python '
-            f'runner and its in-process bus; the compiled multi-step loop is not built yet.\n')
+            f'Goals: closed loop with the detector armed >= {GOAL_CLOSED:g}x real time: '
+            f'**{"reached" if armed >= GOAL_CLOSED else "NOT reached"}** ({armed:.1f}x: the '
+            f'detector is not in the compiled loop, its graphs run on the bus); after the '
+            f'detection >= {GOAL_AFTER:g}x: '
+            f'**{"reached" if after >= GOAL_AFTER else "NOT reached"}** ({after:.1f}x); many '
+            f'runs >= 800 simulated s per wall s: '
+            f'**{"reached" if now["many_runs_x"] >= 800 else "NOT reached"}** '
+            f'({now["many_runs_x"]:.0f}). The compiled loop returns to Python at the setpoint '
+            f'and log ticks (100 Hz each).\n')
 
 
 if __name__ == '__main__':

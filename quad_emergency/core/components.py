@@ -495,6 +495,20 @@ class ScenarioSetpointComponent(Component):
         self.last_t = sample.t
         return self._setpoint(sample.t) if self._tick.due(sample.t) else []
 
+    def steady_until(self, t):
+        """Return the time [s] up to which the setpoint stays what it is at ``t``, at rest.
+
+        ``inf`` for a hold (or after the goal time of a step), the goal time before it, and
+        ``t`` itself for a cruise (it moves): ticks before that time publish the same position
+        with zero velocity, so a caller may re-stamp the last one instead (the compiled loop).
+        """
+        s = self.scenario
+        if any(s.cruise_velocity):
+            return t
+        if s.goal is not None and t < s.goal_time:
+            return s.goal_time
+        return math.inf
+
     def _setpoint(self, t):
         pos, vel = self.scenario.setpoint(t, self.frozen_at)
         return [(SETPOINT, Setpoint(t, np.asarray(pos, dtype=float),

@@ -66,6 +66,7 @@ class QuadrotorModel:
         self.rotors = RotorModel(vehicle)
         self.vp = self.rotors.vp                               # kernel parameter vector
         self.inertia_total_b = self.vp[_rb.INERTIA:_rb.INERTIA + 9].reshape(3, 3).copy()
+        self._work = np.empty(_rb.RK4_WORK)                   # kernel scratch
 
     # -- pieces reused by the trim and the linearisation -----------------------------------
     def angular_acceleration(self, omega_b, rotor_speed, rotor_accel=(0.0, 0.0, 0.0, 0.0),
@@ -137,7 +138,7 @@ class QuadrotorModel:
         """
         xdot, sf = np.empty(STATE_SIZE), np.empty(3)
         power = _rb.derivative(self.vp, _array(s, STATE_SIZE), _array(rotor_cmd, 4),
-                               _array(wind_w, 3), self._eff(efficiency), xdot, sf)
+                               _array(wind_w, 3), self._eff(efficiency), xdot, sf, self._work)
         return xdot.tolist(), tuple(sf.tolist()), power
 
     def specific_force(self, s, wind_w=(0.0, 0.0, 0.0), efficiency=None):
@@ -148,7 +149,7 @@ class QuadrotorModel:
         """
         out = np.empty(3)
         _rb.specific_force(self.vp, _array(s, STATE_SIZE), _array(wind_w, 3),
-                           self._eff(efficiency), out)
+                           self._eff(efficiency), out, self._work)
         return tuple(out.tolist())
 
     def rk4(self, s, dt, rotor_cmd, wind_w=(0.0, 0.0, 0.0), efficiency=None):
@@ -165,7 +166,7 @@ class QuadrotorModel:
         """
         out, sf = np.empty(STATE_SIZE), np.empty(3)
         energy = _rb.rk4(self.vp, _array(s, STATE_SIZE), float(dt), _array(rotor_cmd, 4),
-                         _array(wind_w, 3), self._eff(efficiency), out, sf)
+                         _array(wind_w, 3), self._eff(efficiency), out, sf, self._work)
         return out.tolist(), tuple(sf.tolist()), energy
 
     @staticmethod

@@ -35,6 +35,8 @@ _ROLES = {SimulatorComponent: 'sim', OracleDetectorComponent: 'oracle',
           FlightRecorder: 'recorder'}
 #: steps per kernel call at most (bounds the time between checks of the stop condition)
 CHUNK = 100_000
+#: rows the loop logs before it hands them to the recorder
+LOG_BLOCK = 4096
 
 
 def unsupported(components):
@@ -93,6 +95,9 @@ class FastLoop:
         self.bus_steps = 0             # steps taken by the bus (events)
         self.calls = 0                 # kernel calls
         sim = self.sim
+        self.log_rows = np.empty((LOG_BLOCK, 18))
+        self.log_sps = np.empty((LOG_BLOCK, 3))
+        self.log_tilts = np.empty(LOG_BLOCK)
         self._streams = (sim._noise_imu[0], sim._noise_imu[1], sim._noise_odom,
                          sim._noise_esc)
         self._tickers = (sim._ticks['imu'], sim._ticks['odom'], sim._ticks['esc'])
@@ -130,6 +135,11 @@ class FastLoop:
         cv[_loop.CMD_T] = np.nan if self.sim_comp.command_t is None else \
             self.sim_comp.command_t
         self.cv = cv
+        sp_comp, rec = self.setpoint_comp, self.recorder
+        self.spv = np.array([sp_comp._tick.next, sp_comp._tick.period,
+                             sp_comp.steady_until(self.sim._t), 0.0])
+        self.logv = np.array([rec._next_log, rec.log_period, 1.0 if rec.map is None else 0.0,
+                              0.0])
         self.cmd_held = np.array(self.sim_comp.command, dtype=float)
         self.fc_command = np.array(fc.command, dtype=float)
         ft = fc.fault_tolerant if cv[_loop.MODE] == 1.0 else None
@@ -147,6 +157,13 @@ class FastLoop:
         cv[_loop.SP_T] = sp.t
         cv[_loop.SP_POS:_loop.SP_POS + 3] = sp.pos_w
         cv[_loop.SP_VEL:_loop.SP_VEL + 3] = sp.vel_w
+
+    def _flush_log(self):
+        n = int(self.logv[_loop.LOG_COUNT])
+        if n:
+            self.recorder.extend_log(self.log_rows[:n], self.log_sps[:n], self.log_tilts[:n])
+            self.logv[_loop.LOG_COUNT] = 0.0
+        self.recorder._next_log = float(self.logv[_loop.LOG_NEXT])
 
     def _odometry(self):
         o = self.odom.copy()
@@ -192,6 +209,16 @@ class FastLoop:
             fc.t_last = float(cv[_loop.T_LAST])
             (self._ft or fc.nominal)._has_status = True
         fc.command = self.fc_command.copy()
+        self._flush_log()
+        ticks = int(self.spv[_loop.SPV_TICKS])
+        if ticks:                                # silent setpoint ticks: re-stamp it
+            from .signals import Setpoint
+            sp = self.ctrl_comp.setpoint
+            sp = Setpoint(float(cv[_loop.SP_T]), np.array(sp.pos_w), np.array(sp.vel_w))
+            self.ctrl_comp.setpoint = self.recorder.setpoint = sp
+            self.setpoint_comp._tick.next = float(self.spv[_loop.SPV_NEXT])
+            self.bus.counts[SETPOINT] = self.bus.counts.get(SETPOINT, 0) + ticks
+            self.spv[_loop.SPV_TICKS] = 0.0
         if self._fresh:                         # the recorder's newest truth sample
             self._deliver([(BATTERY, self._battery()),
                            (TRUTH_ROTORS, RotorSpeeds(sim._t, sim._s[13:17].copy())),
@@ -234,6 +261,8 @@ class FastLoop:
                     for k, n in enumerate(self._streams):
                         n.advance(self.idx[k])
                         self.rows[k], self.idx[k] = n.ready()
+                if code & _loop.STOP_LOG_FULL:
+                    self._flush_log()
                 if code & _loop.STOP_LOG:
                     t = float(self.sv[_loop.T])
                     self._deliver([(BATTERY, self._battery()),
@@ -266,7 +295,7 @@ class FastLoop:
             self.fc.nominal._diag, *self.f_args, self.fc.motor.state, self.recorder.metrics,
             float(until), CHUNK, events[0].t if events else math.inf,
             oracle.at if oracle is not None and not oracle.done else math.inf,
-            float(self.setpoint_comp._tick.next), float(self.recorder._next_log))
+            self.spv, self.logv, self.log_rows, self.log_sps, self.log_tilts)
         self.calls += 1
         self.kernel_steps += taken
         self._fresh += taken
@@ -278,8 +307,14 @@ class FastLoop:
     def _setpoint_tick(self):
         """Give the setpoint source the step's odometry and deliver its setpoint."""
         odom = self._odometry()
-        out = self.setpoint_comp.handle(ODOM, odom, odom.t)
-        self.bus.counts[SETPOINT] = self.bus.counts.get(SETPOINT, 0) + len(out)
+        comp, spv, counts = self.setpoint_comp, self.spv, self.bus.counts
+        comp._tick.next = float(spv[_loop.SPV_NEXT])       # after the loop's silent ticks
+        counts[SETPOINT] = counts.get(SETPOINT, 0) + int(spv[_loop.SPV_TICKS])
+        spv[_loop.SPV_TICKS] = 0.0
+        out = comp.handle(ODOM, odom, odom.t)
+        spv[_loop.SPV_NEXT] = comp._tick.next
+        spv[_loop.SPV_STEADY_UNTIL] = comp.steady_until(odom.t)
+        counts[SETPOINT] += len(out)
         for name, sample in out:
             for c in self.bus.subscribers.get(name, ()):
                 c.handle(name, sample, odom.t)

@@ -18,6 +18,7 @@ from .kernels import scoring as _score
 from .topics import BATTERY, FAULT, SETPOINT, TOUCHDOWN, TRUTH, TRUTH_ROTORS
 
 _EPS_T = 1e-9
+_NONE = np.zeros(3)
 
 
 class FlightRecorder(Component):
@@ -125,29 +126,35 @@ class FlightRecorder(Component):
             self.declared_at, self.declared = at, tuple(sample.failed_rotors)
         return []
 
-    def _setpoint_at(self, t, pos_w):
-        sp = self.setpoint
-        if sp is None:
-            return list(pos_w)
-        return list(np.asarray(sp.pos_w) + np.asarray(sp.vel_w) * max(0.0, t - sp.t))
-
     def _truth(self, s):
-        t = s.t
-        p = s.pos_w
-        qw, qx, qy, qz = (float(c) for c in s.quat_wxyz)
-        state = np.concatenate([p, s.vel_w, s.quat_wxyz])
-        cos_tilt = _score.score_truth(self.metrics, float(t), state)
-        row = [t] + [float(c) for c in p] + [float(c) for c in s.vel_w] + [qw, qx, qy, qz] \
-            + [float(c) for c in s.omega_b] + list(self.speeds)
-        tilt = math.degrees(math.acos(max(-1.0, min(1.0, cos_tilt))))
-        self._last = (row, self._setpoint_at(t, p), tilt)
+        t = float(s.t)
+        state = np.concatenate([s.pos_w, s.vel_w, s.quat_wxyz, s.omega_b, self.speeds])
+        cos_tilt = _score.score_truth(self.metrics, t, state)
+        sp = self.setpoint
+        row, sp_row = np.empty(_score.ROW_SIZE), np.empty(3)
+        if sp is None:
+            tilt = _score.truth_row(t, state, math.nan, _NONE, _NONE, cos_tilt, row, sp_row)
+        else:
+            tilt = _score.truth_row(t, state, float(sp.t), np.asarray(sp.pos_w, dtype=float),
+                                    np.asarray(sp.vel_w, dtype=float), cos_tilt, row, sp_row)
+        self._last = (row.tolist(), sp_row.tolist(), tilt)
         if t >= self._next_log - _EPS_T:
             self._next_log = t + self.log_period
             self._log()
-            if self.map is not None:
-                hit = self.map.obstacle_at(p)
-                if hit is not None:
-                    self.collision = hit.name
+            self.check_collision(row[1:4])
+
+    def check_collision(self, pos_w):
+        """End the flight as a collision if ``pos_w`` [m; world ENU] is inside an obstacle."""
+        if self.map is not None:
+            hit = self.map.obstacle_at(pos_w)
+            if hit is not None:
+                self.collision = hit.name
+
+    def extend_log(self, rows, setpoints, tilts):
+        """Append rows logged by the compiled loop (arrays of (n, 18), (n, 3), (n,))."""
+        self.rows.extend(rows.tolist())
+        self.setpoints.extend(setpoints.tolist())
+        self.tilts.extend(tilts.tolist())
 
     def _log(self):
         row, sp, tilt = self._last

@@ -267,6 +267,7 @@ class Simulator:
         self.config = config or SimConfig()
         self.model = QuadrotorModel(vehicle)
         self._vp = self.model.vp
+        self._work = np.empty(_rb.RK4_WORK)                   # kernel scratch
         c = self.config
         self._gyro_bias, self._accel_bias = np.array(c.gyro_bias), np.array(c.accel_bias)
         self._no_bias = np.zeros(4)
@@ -456,7 +457,7 @@ class Simulator:
         s = self._s
         s_new = np.empty(STATE_SIZE)
         energy = _plant.step(self._vp, s, dt, cmd, self._wind_a, self._eff_a,
-                             self.config.motor_stop_speed, s_new, self._sf)
+                             self.config.motor_stop_speed, s_new, self._sf, self._work)
         if self._touchdown is None:
             if s_new[2] <= self.config.ground_height and s_new[5] < 0.0:
                 s_new = self._contact(s, s_new, dt)
@@ -580,7 +581,7 @@ class Simulator:
             sf[:] = (2.0 * (qx * qz - qw * qy) * g, 2.0 * (qy * qz + qw * qx) * g,
                      (1.0 - 2.0 * (qx * qx + qy * qy)) * g)
         else:
-            _rb.specific_force(self._vp, s, wind, eff, sf)
+            _rb.specific_force(self._vp, s, wind, eff, sf, self._work)
         if rows is None:
             gyro, accel = s[10:13].copy(), sf
         else:

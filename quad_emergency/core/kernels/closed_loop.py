@@ -29,8 +29,8 @@ from . import nominal as _nominal
 from .jit import njit
 from .plant import EPS_T, TICK_NEXT, add_noise, limit_command, perturb_quaternion, step, \
     ticker_due
-from .rigid_body import specific_force
-from .scoring import score_truth
+from .rigid_body import RK4_WORK, specific_force
+from .scoring import score_truth, truth_row
 
 # stop bits
 STOP_UNTIL = 1        # time reached ``until`` or the step budget is spent
@@ -39,6 +39,7 @@ STOP_NOISE = 4        # a noise block is used up (next step not taken)
 STOP_SETPOINT = 8     # the step's odometry reached the setpoint tick (step taken)
 STOP_LOG = 16         # the step's truth reached the log tick (step taken)
 STOP_COMMAND = 32     # the controller returned a non-finite command (step taken)
+STOP_LOG_FULL = 64    # the log buffer is full (step taken)
 
 # simulator scalars ``sv``
 T, T_BASE, N_BASE, DT, ENERGY, POWER, CAPACITY, STOP_SPEED, GROUND, STEPS, NOISY = range(11)
@@ -58,18 +59,21 @@ SP_POS = 6            # 3 values [m; world ENU]
 SP_VEL = 9            # 3 values [m/s; world ENU]
 CMD_T = 12            # [s] stamp of the newest command; NaN: none
 CTRL_SIZE = 13
+# setpoint source ``spv``: its tick on odometry stamps, and how long its output stays put
+SPV_NEXT, SPV_PERIOD, SPV_STEADY_UNTIL, SPV_TICKS = range(4)
+# recorder ``logv``: its log tick, whether rows are logged here (no map to check), rows logged
+LOG_NEXT, LOG_PERIOD, LOG_HERE, LOG_COUNT = range(4)
 
 
 @njit
 def _sample_sensors(vp, sv, s, wind_w, eff, gyro_bias, accel_bias, ticks, gyro_rows,
-                    accel_rows, odom_rows, esc_rows, idx, zero, imu, odom, esc):
+                    accel_rows, odom_rows, esc_rows, idx, zero, imu, odom, esc, sf, work):
     """Take the samples due at ``sv[T]`` (as Simulator does); return True for new odometry."""
     t = sv[T]
     noisy = sv[NOISY] != 0.0
     if ticker_due(ticks[IMU], t):
         imu[0] = t
-        sf = np.empty(3)
-        specific_force(vp, s, wind_w, eff, sf)
+        specific_force(vp, s, wind_w, eff, sf, work)
         if noisy:
             add_noise(s[10:13], gyro_bias, sv[GYRO_SD], gyro_rows[idx[GYRO_ROW]], imu[1:4])
             add_noise(sf, accel_bias, sv[ACCEL_SD], accel_rows[idx[ACCEL_ROW]], imu[4:7])
@@ -154,7 +158,7 @@ def _control(vp, cv, odom, cmd_held, fc_command, n_cfg, n_state, n_diag, f_cfg, 
 def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, gyro_rows,
         accel_rows, odom_rows, esc_rows, idx, imu, odom, esc, cv, cmd_held, fc_command,
         n_cfg, n_state, n_diag, f_cfg, f_table, f_state, f_diag, motor, metrics, until,
-        max_steps, next_event_t, oracle_at, setpoint_next, log_next):
+        max_steps, next_event_t, oracle_at, spv, logv, log_rows, log_sps, log_tilts):
     """Advance the closed loop (see the module docstring); return (stop bits, steps taken).
 
     Every array is updated in place: ``s`` (17) the truth state, ``sv`` the simulator
@@ -164,11 +168,15 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
     ``cmd_held`` (4) the command the vehicle holds, ``fc_command`` (4) the flight
     controller's last output, the laws' state vectors and ``motor``, and ``metrics``.
     Thresholds [s]: ``until`` (stop when reached), ``next_event_t`` (a failure scheduled),
-    ``oracle_at`` (the oracle's declaration), ``setpoint_next`` and ``log_next`` (the
-    setpoint source's and the recorder's next ticks); ``inf`` for none.
+    ``oracle_at`` (the oracle's declaration); ``inf`` for none. ``spv``: the setpoint
+    source's tick; a tick before ``SPV_STEADY_UNTIL`` (its output is constant with zero
+    velocity until then) only re-stamps the setpoint here, a later one returns. ``logv``: the
+    recorder's log tick; with ``LOG_HERE`` the rows go into ``log_rows``, ``log_sps``,
+    ``log_tilts`` (``LOG_COUNT`` of them), else the loop returns at the tick.
     """
     s_new = np.empty(17)
-    sf = np.empty(3)
+    sf, sf_imu = np.empty(3), np.empty(3)
+    work = np.empty(RK4_WORK)
     cmd_lim = np.empty(4)
     zero = np.zeros(4)
     dt = sv[DT]
@@ -186,7 +194,7 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
             limit_command(vp, zero, running, cmd_lim)       # the battery is empty
         else:
             limit_command(vp, cmd_held, running, cmd_lim)
-        energy = step(vp, s, dt, cmd_lim, wind_w, eff, sv[STOP_SPEED], s_new, sf)
+        energy = step(vp, s, dt, cmd_lim, wind_w, eff, sv[STOP_SPEED], s_new, sf, work)
         if (s_new[2] <= sv[GROUND] and s_new[5] < 0.0) or \
                 not math.isfinite(s_new[2] + s_new[10] + s_new[11] + s_new[12]):
             return STOP_BUS, taken                          # contact or divergence: the bus
@@ -199,16 +207,36 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
         sv[STEPS] += 1.0
         taken += 1
         stop = 0
+        silent = False
         if _sample_sensors(vp, sv, s, wind_w, eff, gyro_bias, accel_bias, ticks, gyro_rows,
-                           accel_rows, odom_rows, esc_rows, idx, zero, imu, odom, esc):
-            if odom[0] >= setpoint_next - EPS_T:
-                stop |= STOP_SETPOINT
+                           accel_rows, odom_rows, esc_rows, idx, zero, imu, odom, esc,
+                           sf_imu, work):
+            if odom[0] >= spv[SPV_NEXT] - EPS_T:
+                if odom[0] < spv[SPV_STEADY_UNTIL] - EPS_T:
+                    silent = True               # the same setpoint, stamped after the law
+                else:
+                    stop |= STOP_SETPOINT
             if not _control(vp, cv, odom, cmd_held, fc_command, n_cfg, n_state, n_diag,
                             f_cfg, f_table, f_state, f_diag, motor):
                 return stop | STOP_COMMAND, taken
-        score_truth(metrics, sv[T], s)
-        if sv[T] >= log_next - EPS_T:
-            stop |= STOP_LOG
+        t = sv[T]
+        cos_tilt = score_truth(metrics, t, s)
+        if t >= logv[LOG_NEXT] - EPS_T:
+            if logv[LOG_HERE] != 0.0:
+                n = int(logv[LOG_COUNT])
+                log_tilts[n] = truth_row(t, s, cv[SP_T], cv[SP_POS:SP_POS + 3],
+                                         cv[SP_VEL:SP_VEL + 3], cos_tilt, log_rows[n],
+                                         log_sps[n])
+                logv[LOG_COUNT] = n + 1
+                logv[LOG_NEXT] = t + logv[LOG_PERIOD]
+                if n + 1 == log_rows.shape[0]:
+                    stop |= STOP_LOG_FULL
+            else:
+                stop |= STOP_LOG
+        if silent:
+            spv[SPV_NEXT] = odom[0] + spv[SPV_PERIOD]
+            spv[SPV_TICKS] += 1.0
+            cv[SP_T] = odom[0]
         if stop:
             return stop, taken
     return STOP_UNTIL, taken

@@ -26,14 +26,14 @@ def limit_command(vp, cmd, running, out):
 
 
 @njit
-def step(vp, s, dt, cmd, wind_w, eff, stop_speed, out, sf):
+def step(vp, s, dt, cmd, wind_w, eff, stop_speed, out, sf, work):
     """Advance the vehicle by one RK4 step into ``out``; return the motor energy [J].
 
     A motor commanded to 0 stops once it is slower than ``stop_speed`` [rad/s] (an ESC
     cut-off): the lag alone never reaches 0 and eq. (prop_f) would credit a slowly turning
-    rotor with the freestream thrust.
+    rotor with the freestream thrust. ``work``: scratch of :func:`.rigid_body.rk4`.
     """
-    energy = rk4(vp, s, dt, cmd, wind_w, eff, out, sf)
+    energy = rk4(vp, s, dt, cmd, wind_w, eff, out, sf, work)
     for i in range(4):
         if cmd[i] == 0.0 and -stop_speed < out[13 + i] < stop_speed:
             out[13 + i] = 0.0

@@ -9,7 +9,6 @@ four signed rotor commands [rad/s] already limited, ``wind_w`` the wind [m/s; wo
 
 import math
 
-import numpy as np
 
 from .jit import njit
 from .params import (ACC_MAX, DRAG_ROT, DRAG_TRANS, GRAVITY, INERTIA, INERTIA_INV, IPA_X,
@@ -17,6 +16,10 @@ from .params import (ACC_MAX, DRAG_ROT, DRAG_TRANS, GRAVITY, INERTIA, INERTIA_IN
 from .rotor import wrench
 
 STATE_SIZE = 17
+#: scratch floats of :func:`derivative` and :func:`specific_force` (no allocation per call)
+DERIVATIVE_WORK = 26
+#: scratch floats of :func:`rk4`
+RK4_WORK = 5 * STATE_SIZE + 3 + DERIVATIVE_WORK
 
 
 @njit
@@ -70,9 +73,12 @@ def body_forces(vp, s, wind_w, eff, rot, ub, wr, sf):
 
 
 @njit
-def specific_force(vp, s, wind_w, eff, out):
-    """Fill ``out`` (3,) with the accelerometer's specific force [m/s^2; body FLU]."""
-    body_forces(vp, s, wind_w, eff, np.empty(9), np.empty(3), np.empty(10), out)
+def specific_force(vp, s, wind_w, eff, out, work):
+    """Fill ``out`` (3,) with the accelerometer's specific force [m/s^2; body FLU].
+
+    ``work``: at least :data:`DERIVATIVE_WORK` scratch floats.
+    """
+    body_forces(vp, s, wind_w, eff, work[0:9], work[9:12], work[12:22], out)
 
 
 @njit
@@ -109,20 +115,19 @@ def angular_acceleration(vp, p, q, r, speeds, speed_rates, torque, out):
 
 
 @njit
-def derivative(vp, s, cmd, wind_w, eff, xdot, sf):
+def derivative(vp, s, cmd, wind_w, eff, xdot, sf, work):
     """Fill ``xdot`` (17,) and the specific force ``sf`` (3,) at state ``s``; return power [W].
 
     Eq. (rot_motion) ``I w' + sum I_p w_i' a_i + w x (I w + sum I_p w_i a_i) = tau_rotors
     + tau_d`` with ``tau_d = -K_d w``; eq. (trans_motion) ``m d'' = R f + m g + f_d``,
     ``f_d = -R K_D v_air,b``; ``q' = q (x) (0, w) / 2``; motor lag for the rotor speeds. The
-    power is eq. (motor_power) summed over the rotors.
+    power is eq. (motor_power) summed over the rotors. ``work``: at least
+    :data:`DERIVATIVE_WORK` scratch floats.
     """
-    rot = np.empty(9)
-    wr = np.empty(10)
-    power = body_forces(vp, s, wind_w, eff, rot, np.empty(3), wr, sf)
+    rot, wr, rates = work[0:9], work[12:22], work[22:26]
+    power = body_forces(vp, s, wind_w, eff, rot, work[9:12], wr, sf)
     qw, qx, qy, qz = s[6], s[7], s[8], s[9]
     p, q, r = s[10], s[11], s[12]
-    rates = np.empty(4)
     for i in range(4):
         rates[i] = xdot[13 + i] = motor_rate(vp, s[13 + i], cmd[i])
     angular_acceleration(vp, p, q, r, s[13:17], rates, wr[3:6], xdot[10:13])
@@ -138,26 +143,27 @@ def derivative(vp, s, cmd, wind_w, eff, xdot, sf):
 
 
 @njit
-def rk4(vp, s, dt, cmd, wind_w, eff, out, sf):
+def rk4(vp, s, dt, cmd, wind_w, eff, out, sf, work):
     """Advance ``s`` by ``dt`` [s] with classical RK4 (inputs held) into ``out`` (17,).
 
     The quaternion is renormalised; ``sf`` (3,) gets the specific force at ``s`` (the first
     stage). Returns the motor energy over the step [J] (eq. (motor_power) with the RK4
-    weights).
+    weights). ``work``: at least :data:`RK4_WORK` scratch floats.
     """
-    k1, k2, k3, k4 = np.empty(17), np.empty(17), np.empty(17), np.empty(17)
-    tmp, junk = np.empty(17), np.empty(3)
+    n = STATE_SIZE
+    k1, k2, k3, k4 = work[0:n], work[n:2 * n], work[2 * n:3 * n], work[3 * n:4 * n]
+    tmp, junk, dw = work[4 * n:5 * n], work[5 * n:5 * n + 3], work[5 * n + 3:]
     h = 0.5 * dt
-    p1 = derivative(vp, s, cmd, wind_w, eff, k1, sf)
+    p1 = derivative(vp, s, cmd, wind_w, eff, k1, sf, dw)
     for j in range(17):
         tmp[j] = s[j] + h * k1[j]
-    p2 = derivative(vp, tmp, cmd, wind_w, eff, k2, junk)
+    p2 = derivative(vp, tmp, cmd, wind_w, eff, k2, junk, dw)
     for j in range(17):
         tmp[j] = s[j] + h * k2[j]
-    p3 = derivative(vp, tmp, cmd, wind_w, eff, k3, junk)
+    p3 = derivative(vp, tmp, cmd, wind_w, eff, k3, junk, dw)
     for j in range(17):
         tmp[j] = s[j] + dt * k3[j]
-    p4 = derivative(vp, tmp, cmd, wind_w, eff, k4, junk)
+    p4 = derivative(vp, tmp, cmd, wind_w, eff, k4, junk, dw)
     d6 = dt / 6.0
     for j in range(17):
         out[j] = s[j] + d6 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j])

@@ -3,6 +3,8 @@
 ``m`` is the recorder's float64 metrics vector (:data:`SIZE`); NaN marks a time not reached.
 """
 
+import math
+
 from .jit import njit
 
 T_FIRST = 0          # [s] first truth sample
@@ -36,3 +38,27 @@ def score_truth(m, t, s):
     if m[Z_INJ] == m[Z_INJ]:
         m[MAX_LOSS] = max(m[MAX_LOSS], m[Z_INJ] - s[2])
     return cos_tilt
+
+
+ROW_SIZE = 18        # t, pos_w, vel_w, quat_wxyz, omega_b, rotor speeds (TRAJECTORY_COLUMNS)
+
+
+@njit
+def truth_row(t, s, sp_t, sp_pos, sp_vel, cos_tilt, row, sp_row):
+    """Fill a trajectory row (18,) and the setpoint in force (3,); return the tilt [deg].
+
+    ``s`` is the 17-float truth state; the setpoint is extrapolated ``pos + vel (t - t_sp)``
+    (``sp_t`` NaN: no setpoint yet, the position itself); the tilt of n_bar from world z is
+    ``acos((R n_bar)_z)`` of :func:`score_truth`.
+    """
+    row[0] = t
+    for j in range(17):
+        row[1 + j] = s[j]
+    if sp_t != sp_t:
+        for j in range(3):
+            sp_row[j] = s[j]
+    else:
+        dt = max(0.0, t - sp_t)
+        for j in range(3):
+            sp_row[j] = sp_pos[j] + sp_vel[j] * dt
+    return math.degrees(math.acos(max(-1.0, min(1.0, cos_tilt))))
