@@ -67,6 +67,7 @@ import numpy as np
 from scipy import stats
 
 from .dynamics import QuadrotorModel
+from .kernels import detection as _k
 from .fileio import ConfigError, Fields, load_yaml_mapping, replace_from_mapping
 from .signals import FaultStatus
 
@@ -76,7 +77,6 @@ DECAY_MODES = ('instant', 'lag')
 LEVEL = 'level'
 GAP = 'gap'
 _EPS_T = 1e-9          # [s] time tolerance
-_NO_ROTORS = (0.0, 0.0, 0.0, 0.0)
 _TINY = 1e-12
 
 
@@ -443,6 +443,10 @@ class ShapeBank:
         self.white = np.einsum('rpq,rpb->rqb', chol, raw).reshape(self.n_rows * p_max, size)
         self.white_index = np.arange(self.n_rows * p_max) * 6 + channel.ravel()
         self.params_per_mode = {m: 3 * k + 3 for m, k in self.k_ang.items()}
+        # each (row, parameter) is one FIR filter on one channel: only those are evaluated
+        self._white_fir = _FilterSet(self.white, channel.ravel(), self.n_rows, p_max)
+        self._raw_fir = _FilterSet(self.raw, channel.ravel(), self.n_rows, p_max)
+        self._chi = np.zeros(self.n_rows)
 
     def whitened(self, buf):
         """Return (w (rows, n_params), chi^2 (rows,)) of the buffer (size, 6): [D, e].
@@ -450,12 +454,25 @@ class ShapeBank:
         ``w = L' z`` in the floored metric; ``chi^2 = z' V^-1 z`` is an upper bound of every
         hypothesis's GLR on that row.
         """
-        w = (self.white @ buf).ravel()[self.white_index].reshape(self.n_rows, self.n_params)
+        w = self._white_fir.apply(buf)
         return w, np.einsum('rp,rp->r', w, w)
 
-    def parameters(self, buf):
-        """Return the fitted fault parameters z (rows, n_params) of the buffer (size, 6)."""
-        return (self.raw @ buf).ravel()[self.white_index].reshape(self.n_rows, self.n_params)
+    def parameters(self, buf, pos=0):
+        """Return the fitted fault parameters z (rows, n_params) of ``buf[pos:pos + size]``.
+
+        ``buf`` holds the residuals [D (3) [rad/s], e (3) [m/s^2]] per sample, oldest first.
+        """
+        return self._raw_fir.apply(buf, pos)
+
+    def screen(self, buf, pos, fill):
+        """Return the largest chi^2 of :meth:`whitened` over the rows ready at ``fill`` samples.
+
+        ``buf[pos:pos + size]`` is the buffer (:meth:`whitened`); a row needing more than
+        ``fill`` samples counts as 0.
+        """
+        f = self._white_fir
+        return _k.screen(f.taps, f.starts, f.slot, self.required, buf, pos, fill, f.values,
+                         self._chi)
 
     def signatures(self, lift_ang, mom_ang, lin):
         """Return the signatures (rows, H, n_params) in each row's parameter layout.
@@ -494,6 +511,37 @@ class ShapeBank:
         ``gap_test_span``. One metric serves detection and isolation.
         """
         return _glr_metric(self.chol_gap[rows], dz, sig)
+
+
+class _FilterSet:
+    """The non-zero FIR filters of a bank, grouped by the channel they read (kernel layout).
+
+    Parameters
+    ----------
+    filters : array (rows * n_params, size)
+        One filter per (row, parameter) over the buffer, oldest sample first.
+    channel : int array (rows * n_params,)
+        The channel (0-5: D_p, D_q, D_r, e_x, e_y, e_z) each filter reads.
+    n_rows, n_params : int
+    """
+
+    def __init__(self, filters, channel, n_rows, n_params):
+        order = sorted((int(channel[i]), i) for i in range(len(filters)) if np.any(filters[i]))
+        self.index = np.array([i for _, i in order], dtype=np.int64)
+        self.taps = np.ascontiguousarray(filters[self.index].T)          # (size, F)
+        self.starts = np.searchsorted([c for c, _ in order], np.arange(7)).astype(np.int64)
+        slot = -np.ones(n_rows * n_params, dtype=np.int64)
+        slot[self.index] = np.arange(len(order))
+        self.slot = slot.reshape(n_rows, n_params)
+        self.shape = (n_rows, n_params)
+        self.values = np.zeros(len(order))
+
+    def apply(self, buf, pos=0):
+        """Return every filter's output on ``buf[pos:pos + size]`` as (rows, n_params)."""
+        _k.channel_filters(self.taps, self.starts, buf, pos, self.values)
+        out = np.zeros(self.shape[0] * self.shape[1])
+        out[self.index] = self.values
+        return out.reshape(self.shape)
 
 
 class TemplateBank:
@@ -910,10 +958,9 @@ class RotorFailureDetector:
         self.model = QuadrotorModel(vehicle)
         inv = np.linalg.inv(self.model.inertia_total_b)
         axes = vehicle.rotor_inertia_zz * np.asarray(vehicle.thrust_axis_b)     # (4, 3)
-        self._jrot = inv @ axes.T                      # (3, 4): body-rate change per rad/s
-        self._axes = np.asarray(vehicle.thrust_axis_b)
-        self._jrot_t = tuple(tuple(float(c) for c in row) for row in self._jrot)
-        self._mass = vehicle.mass
+        self._jrot = np.ascontiguousarray(inv @ axes.T)   # (3, 4): body-rate change per rad/s
+        self._vp = self.model.rotors.vp                # kernel vehicle parameters
+        self._mass = float(vehicle.mass)
         self.hypotheses = SINGLE_HYPOTHESES + (PAIR_HYPOTHESES if config.detect_pairs else ())
         self._hmat = np.array([[1.0 if (i + 1) in h else 0.0 for i in range(4)]
                                for h in self.hypotheses])               # (H, 4)
@@ -932,14 +979,14 @@ class RotorFailureDetector:
         self._level_rows = np.array([m == LEVEL for m in self.bank.modes])
         self._fit_level = self.thresholds.fit[LEVEL] if LEVEL in self.thresholds.fit else 0.0
         self._fit_dof = np.array(self.thresholds.fit_dof)
-        self._inertia_inv = tuple(tuple(float(c) for c in row) for row in inv)
-        self._ip_axes = tuple(tuple(vehicle.rotor_inertia_zz * float(c) for c in a)
-                              for a in vehicle.thrust_axis_b)
         self._hist_len = self.templates.n_max + 1
         full = self.model.rotors.wrench([s * vehicle.max_rotor_speed for s in vehicle.spin],
                                         (0.0, 0.0, 0.0))[2]     # f_max per rotor [N]
         self.health = ImuHealth(config, sum(full) / vehicle.mass + config.specific_force_margin)
         self._drag_per_mass = tuple(k / vehicle.mass for k in vehicle.translational_drag[:2])
+        self._drag = np.array((config.airspeed_filter_time,) + self._drag_per_mass)
+        self._gyro, self._accel = np.zeros(3), np.zeros(3)     # the sample, for the kernels
+        self._w_old, self._w_new = np.zeros(4), np.zeros(4)
         self.reset()
 
     # -- state --------------------------------------------------------------------------------
@@ -950,13 +997,11 @@ class RotorFailureDetector:
         self._buf = np.zeros((2 * b, 6))     # residuals [D (3), e (3)], written twice
         n = self._hist_len
         self._hist = np.zeros((2 * n, 4, TemplateBank.FIELDS))   # per-rotor prediction
-        self._hpos = 0
-        self._contrib = None                 # this sample's per-rotor (C, c, L, M)
-        self._pos = 0
-        self._fill = 0
-        self._d = np.zeros(3)
-        self._prev = None              # (t, gyro list, b (3,), w list) of the last IMU sample
-        self._last_e = None
+        self._ring = np.zeros(_k.RING_SIZE, dtype=np.int64)      # buffer positions, fill
+        self._st = np.zeros(_k.ST_SIZE)      # residuals, last sample, airspeed filter
+        self._contrib = np.zeros((4, TemplateBank.FIELDS))      # this sample's (C, c, L, M)
+        self._contrib_prev = np.zeros((4, TemplateBank.FIELDS))
+        self._prev = None              # time [s] of the last IMU sample in the windows
         self._t_imu = None
         self._armed_at = None
         self._sig_cache = None
@@ -969,8 +1014,6 @@ class RotorFailureDetector:
         self._w_measured = None
         self._active = np.arange(len(self.hypotheses))   # rotor sets still tested
         self._gap = None               # (t before the dropout, level rows, their parameters)
-        self._yaw = 0.0                # [rad] integrated gyro z (de-rotates the drag residual)
-        self._drag_n = [0.0, 0.0]      # [m/s^2] filtered drag residual, non-spinning frame
         self.health.reset()
         self.decision = None           # the first (latched) decision
         self.decisions = []            # every decision: the first, then further failures
@@ -979,8 +1022,6 @@ class RotorFailureDetector:
         self.imu_faults = 0            # episodes of an untrusted IMU stream
         self.envelope_refusals = 0     # decisions refused: estimated airspeed > airspeed_limit
         self.airspeed_estimate = None  # [m/s] at the last decision attempt (drag residual)
-        self.monitor_airspeed = 0.0    # [m/s] de-rotated, filtered drag airspeed
-        self.monitor_turn = 0.0        # [m/s^2] monitor_airspeed x |yaw rate| (monitor gate)
         self.monitor_refusals = 0      # post-latch samples the IMU alone passed, refused
         #                                (above monitor_turn_limit), or whose screen
         #                                statistic reached the threshold with telemetry but
@@ -1003,8 +1044,44 @@ class RotorFailureDetector:
     @property
     def residual(self):
         """Return the latest residuals: D [rad/s] and e [m/s^2] (body FLU), 6 floats."""
-        e = self._last_e if self._last_e is not None else [0.0, 0.0, 0.0]
-        return list(self._d) + list(e)
+        return self._st[_k.ST_D:_k.ST_E + 3].tolist()
+
+    @property
+    def monitor_airspeed(self):
+        """Return the de-rotated, filtered drag airspeed [m/s] (the post-latch monitor's gate).
+
+        The drag ``-K_D v_air / m`` is what the lateral residual holds; in the relaxed hover the
+        body spins (~95 rad/s), so a steady airspeed turns in the body frame and a plain mean
+        over the buffer (:meth:`_inside_envelope`) cancels it. Rotated by the integrated yaw
+        into a frame that does not spin, it is steady and a first-order filter
+        (``airspeed_filter_time``) averages the noise (0.11 m/s std) and, in the spin, a
+        body-fixed accelerometer bias out (:func:`.kernels.detection.track_airspeed`).
+        """
+        return float(self._st[_k.ST_AIRSPEED])
+
+    @property
+    def monitor_turn(self):
+        """Return :attr:`monitor_airspeed` x ``|yaw rate|`` [m/s^2] (the monitor's gate).
+
+        The rate at which the body-frame airspeed turns: what the buffer's offset + trend
+        baseline cannot follow.
+        """
+        return float(self._st[_k.ST_TURN])
+
+    @property
+    def _pos(self):
+        """Return the residual buffer's window start (``_buf[_pos:_pos + B]``)."""
+        return int(self._ring[_k.RING_POS])
+
+    @property
+    def _hpos(self):
+        """Return the contribution history's window start."""
+        return int(self._ring[_k.RING_HPOS])
+
+    @property
+    def _fill(self):
+        """Return the samples in the windows since they restarted."""
+        return int(self._ring[_k.RING_FILL])
 
     @property
     def esc_flagged(self):
@@ -1053,8 +1130,7 @@ class RotorFailureDetector:
             ``momentum`` (the body-rate change their angular momentum stands for, handed over
             in a spin-down) [rad/s] and ``specific_force`` [m/s^2; body FLU].
         """
-        rows = np.array(self._contributions(list(map(float, omega_b)),
-                                            list(map(float, rotor_speeds))))
+        rows = self._contributions(omega_b, rotor_speeds)
         out = {}
         for h, sel in zip(self.hypotheses, self._hmat):
             tot = sel @ rows
@@ -1160,28 +1236,20 @@ class RotorFailureDetector:
             return True
         if self.health.bad_sample:             # one implausible sample: treated as lost
             return True
-        prev_t = self._prev[0] if self._prev is not None else None
+        prev_t = self._prev
         motor = self._motor
         if motor.t is None:                    # no command yet: nothing to predict
             self._prev = None
             return True
-        w_old = list(motor.w)
+        w_old, w_new = self._w_old, self._w_new
+        w_old[:] = motor.w
         motor.advance(t)
-        contrib = self._contributions(gyro, motor.w)
-        # the model's angular acceleration without rotor reaction: rigid body + every rotor's
-        # share (eq. (rot_motion) is additive over the rotors)
-        b = self.model.angular_acceleration(gyro, _NO_ROTORS)[0]
-        b = [b[k] + contrib[0][3 + k] + contrib[1][3 + k] + contrib[2][3 + k]
-             + contrib[3][3 + k] for k in range(3)]
-        e = list(accel)
-        for row in contrib:                                    # minus sum f_i a_i / m
-            e[0] -= row[6]
-            e[1] -= row[7]
-            e[2] -= row[8]
+        w_new[:] = motor.w
         periods = (t - prev_t) / self.config.period if prev_t is not None else math.inf
-        if self._prev is None or periods > self.config.max_gap:
+        restart = prev_t is None or periods > self.config.max_gap
+        if restart:
             self._gap = None
-            if self._prev is not None:
+            if prev_t is not None:
                 self.gaps += 1
                 warnings.warn(DetectorInputWarning(
                     f'IMU dropout: {t - prev_t:.4f} s without samples before t = {t:.4f} s; '
@@ -1189,31 +1257,14 @@ class RotorFailureDetector:
                     stacklevel=2)
                 self._gap = self._gap_reference(prev_t)
             self._restart(t)
-        else:
-            dw = [a - c for a, c in zip(motor.w, w_old)]
-            dt = t - prev_t
-            pb = self._prev[2]
-            pg = self._prev[1]
-            d_new = self._d + [gyro[k] - pg[k] - 0.5 * (pb[k] + b[k]) * dt
-                               + sum(j * x for j, x in zip(self._jrot_t[k], dw))
-                               for k in range(3)]
-            for row, old in zip(contrib, self._contrib):      # C = integral of c (trapezoid)
-                for k in range(3):
-                    row[k] = old[k] + 0.5 * (old[3 + k] + row[3 + k]) * dt
-            extra = int(round(periods)) - 1            # lost samples inside the interval
-            for m in range(1, extra + 1):
-                frac = m / (extra + 1.0)
-                self._push(self._d + frac * (d_new - self._d),
-                           [self._last_e[k] + frac * (e[k] - self._last_e[k]) for k in range(3)],
-                           [[a + frac * (c - a) for a, c in zip(ro, rn)]
-                            for ro, rn in zip(self._contrib, contrib)])
-                self.filled_samples += 1
-            self._d = d_new
-            self._track_airspeed(dt, gyro[2], e)
-        self._push(self._d, e, contrib)
-        self._last_e = e
-        self._contrib = contrib
-        self._prev = (t, gyro, b, list(motor.w))
+        self._gyro[:] = gyro
+        self._accel[:] = accel
+        self.filled_samples += _k.residual_step(
+            self._vp, self._jrot, self._mass, self._gyro, self._accel, w_new, w_old,
+            0.0 if restart else t - prev_t, 0 if restart else int(round(periods)) - 1, restart,
+            self._drag, self._st, self._contrib, self._contrib_prev, self._buf, self._hist,
+            self._ring)
+        self._prev = t
         if self.imu_fault and self.armed:      # a warm-up of trusted samples since the fault
             self.imu_fault = self.imu_fault_reason = ''
         # a sample repeating the last one of a noisy stream may be the start of a freeze:
@@ -1251,96 +1302,59 @@ class RotorFailureDetector:
         return t_before, ready, bank.parameters(self._buf[p:p + bank.size])
 
     def _restart(self, t):
-        """Empty the residual windows (start, dropout) and re-arm after the warm-up."""
-        self._fill = 0
-        self._d = np.zeros(3)
+        """Re-arm after the warm-up (start, dropout); the residual windows restart empty.
+
+        :func:`.kernels.detection.residual_step` empties them (``D = 0``, fill 0) when it takes
+        the sample.
+        """
         self._armed_at = max(self._armed_at if self._armed_at is not None else t,
                              t + self.config.warmup)
         self.max_statistic = 0.0
 
-    def _push(self, d, e, contrib):
-        """Append one sample; ``_buf[_pos:_pos + B]`` is then the window, oldest first."""
-        b, p = self.buffer_size, self._pos
-        row = self._buf[p]
-        row[0:3] = d
-        row[3:6] = e
-        self._buf[p + b] = row
-        self._pos = (p + 1) % b
-        n, q = self._hist_len, self._hpos
-        self._hist[q] = contrib
-        self._hist[q + n] = self._hist[q]
-        self._hpos = (q + 1) % n
-        self._fill += 1
-
     def _contributions(self, gyro, w):
-        """Return each rotor's predicted part: [C (0), c, L, M] (4 lists of 12 floats).
+        """Return each rotor's predicted part [C = 0, c, L, M] (4, 12) at body rates ``gyro``.
 
-        ``c = I^-1 (tau_i - omega x I_p w_i a_i)`` [rad/s^2] (rotor i's share of the model's
-        angular acceleration: its wrench, eqs. (prop_f), (prop_tau) and reaction moment, and its
-        gyroscopic term), ``L = f_i a_i / m`` [m/s^2] (its specific force), ``M = J_i w_i``
-        [rad/s] (its momentum as body rate). The integral ``C`` is filled in by the caller.
+        ``gyro`` [rad/s; body FLU] and the signed rotor speeds ``w`` [rad/s] are sequences;
+        :func:`.kernels.detection.contributions` has the quantities and units.
         """
-        p, q, r = gyro
-        (j00, j01, j02), (j10, j11, j12), (j20, j21, j22) = self._inertia_inv
-        rotors = self.model.rotors
-        out = []
-        for i in range(4):
-            wi = w[i]
-            jx, jy, jz = self._jrot_t[0][i], self._jrot_t[1][i], self._jrot_t[2][i]
-            if wi == 0.0:
-                out.append([0.0] * 12)
-                continue
-            speeds = [0.0, 0.0, 0.0, 0.0]
-            speeds[i] = wi
-            force, torque, _ = rotors.wrench(speeds, gyro)
-            hx, hy, hz = (c * wi for c in self._ip_axes[i])
-            mx = torque[0] - (q * hz - r * hy)
-            my = torque[1] - (r * hx - p * hz)
-            mz = torque[2] - (p * hy - q * hx)
-            m = self._mass
-            out.append([0.0, 0.0, 0.0,
-                        j00 * mx + j01 * my + j02 * mz,
-                        j10 * mx + j11 * my + j12 * mz,
-                        j20 * mx + j21 * my + j22 * mz,
-                        force[0] / m, force[1] / m, force[2] / m,
-                        jx * wi, jy * wi, jz * wi])
+        out = np.zeros((4, TemplateBank.FIELDS))
+        _k.contributions(self._vp, self._jrot, self._mass, np.asarray(gyro, dtype=float),
+                         np.asarray(w, dtype=float), out)
         return out
 
     def _evaluate(self, t):
         """Run every ready test of the open rotor sets; record a decision if one passes."""
         bank, th, c = self.bank, self.thresholds, self.config
         act = self._active
-        p = self._pos
-        buf = self._buf[p:p + bank.size]
+        ring = self._ring
+        p, fill = int(ring[_k.RING_POS]), int(ring[_k.RING_FILL])
         esc_h = self._esc_hypothesis()
         esc_col = int(np.flatnonzero(act == esc_h)[0]) if esc_h in act else None
         floor = th.confirm if esc_col is not None else th.detect
-        full = self._fill >= bank.size
+        full = fill >= bank.size
         run_bank = self.armed
         if self.decisions and self._esc_seen and esc_col is None:
             # after the first decision, with telemetry, only a rotor the ESC flags can be
             # declared: the bank is not run (it costs ~1 ms a sample in the manoeuvring
             # relaxed hover, where the IMU statistic is high and means nothing)
             if run_bank:
-                _, chi = bank.whitened(buf)
-                top = float(chi.max())
+                top = bank.screen(self._buf, p, bank.size)
                 self.max_statistic = top
                 if top >= floor:
                     self.monitor_refusals += 1
             return
         if run_bank and self.screen:
-            _, chi = bank.whitened(buf)
-            if not full:
-                chi = np.where(bank.required <= self._fill, chi, 0.0)
-            top = float(chi.max())
+            top = bank.screen(self._buf, p, fill)
             if top < 0.5 * floor:                 # nothing near a decision: skip the tests
                 self.max_statistic = top
                 self.peak_statistic = max(self.peak_statistic, top)
                 run_bank = False
                 if self._gap is None:
                     return
+        buf = self._buf[p:p + bank.size]
         n = self._hist_len
-        hist = self._hist[self._hpos:self._hpos + n]
+        hpos = int(ring[_k.RING_HPOS])
+        hist = self._hist[hpos:hpos + n]
         hyp = self._hmat[act]
         cur = hist[-1]                                           # (4, 12) now
         # level signature: minus the open sets' current contribution
@@ -1443,29 +1457,6 @@ class RotorFailureDetector:
         fit_ok = fit <= self._fit_level + self.config.fit_allowance * g
         return [(g, amp, fit_ok, g, [(GAP, int(m)) for m in bank.windows[ready]])]
 
-    def _track_airspeed(self, dt, yaw_rate, e):
-        """Update :attr:`monitor_airspeed` from the lateral specific-force residual ``e``.
-
-        The drag ``-K_D v_air / m`` is what the lateral residual holds; in the relaxed hover the
-        body spins (~95 rad/s), so a steady airspeed turns in the body frame and a plain mean
-        over the buffer (:meth:`_inside_envelope`) cancels it. Rotated by the integrated yaw
-        ``psi`` (``dt`` [s], ``yaw_rate`` [rad/s]) into a frame that does not spin, it is
-        steady and a first-order filter (``airspeed_filter_time``) averages the noise (0.11 m/s
-        std) and, in the spin, a body-fixed accelerometer bias out. Times ``|yaw_rate|`` it is
-        :attr:`monitor_turn`, the rate at which the body-frame airspeed turns: what the
-        buffer's offset + trend baseline cannot follow.
-        """
-        self._yaw = (self._yaw + yaw_rate * dt) % (2.0 * math.pi)
-        cy, sy = math.cos(self._yaw), math.sin(self._yaw)
-        gain = min(1.0, dt / self.config.airspeed_filter_time)
-        f = self._drag_n
-        f[0] += gain * (cy * e[0] - sy * e[1] - f[0])
-        f[1] += gain * (sy * e[0] + cy * e[1] - f[1])
-        kx, ky = self._drag_per_mass
-        self.monitor_airspeed = math.hypot(f[0] / kx if kx > 0.0 else 0.0,
-                                           f[1] / ky if ky > 0.0 else 0.0)
-        self.monitor_turn = self.monitor_airspeed * abs(yaw_rate)
-
     def _monitor_allows(self, imu):
         """Return ``imu`` (rows, H) with the IMU-alone passes the post-latch monitor refuses.
 
@@ -1476,7 +1467,7 @@ class RotorFailureDetector:
         (docs/detection.md). So with ESC telemetry a further loss needs the ESC flag on that
         rotor (a stopped rotor reads ~0 while commanded > 0: decisive), the IMU confirming it;
         without telemetry the IMU alone may declare only while the body-frame airspeed turns
-        slower than ``monitor_turn_limit`` (:meth:`_track_airspeed`).
+        slower than ``monitor_turn_limit`` (:attr:`monitor_turn`).
         """
         if self.decision is None or not imu.any():
             return imu
