@@ -444,8 +444,8 @@ class ShapeBank:
         self.white_index = np.arange(self.n_rows * p_max) * 6 + channel.ravel()
         self.params_per_mode = {m: 3 * k + 3 for m, k in self.k_ang.items()}
         # each (row, parameter) is one FIR filter on one channel: only those are evaluated
-        self._white_fir = _FilterSet(self.white, channel.ravel(), self.n_rows, p_max)
-        self._raw_fir = _FilterSet(self.raw, channel.ravel(), self.n_rows, p_max)
+        self._white_fir = _FilterSet(self.white, channel.ravel(), self.windows, p_max)
+        self._raw_fir = _FilterSet(self.raw, channel.ravel(), self.windows, p_max)
         self._chi = np.zeros(self.n_rows)
 
     def whitened(self, buf):
@@ -471,8 +471,8 @@ class ShapeBank:
         ``fill`` samples counts as 0.
         """
         f = self._white_fir
-        return _k.screen(f.taps, f.starts, f.slot, self.required, buf, pos, fill, f.values,
-                         self._chi)
+        return _k.screen(f.base, f.taps, f.first, f.trend, f.starts, f.slot, self.required,
+                         buf, pos, fill, f.values, self._chi)
 
     def signatures(self, lift_ang, mom_ang, lin):
         """Return the signatures (rows, H, n_params) in each row's parameter layout.
@@ -514,7 +514,12 @@ class ShapeBank:
 
 
 class _FilterSet:
-    """The non-zero FIR filters of a bank, grouped by the channel they read (kernel layout).
+    """The non-zero FIR filters of a bank, grouped by channel, as baseline + window taps.
+
+    Every filter of a row is an offset and a trend over the whole buffer (the baseline the
+    estimator projects out) plus taps on the row's window (the newest ``N`` samples, where the
+    fault shapes are non-zero): evaluated so, a filter costs ``N`` taps instead of ``B``
+    (:func:`.kernels.detection.channel_filters`).
 
     Parameters
     ----------
@@ -522,23 +527,40 @@ class _FilterSet:
         One filter per (row, parameter) over the buffer, oldest sample first.
     channel : int array (rows * n_params,)
         The channel (0-5: D_p, D_q, D_r, e_x, e_y, e_z) each filter reads.
-    n_rows, n_params : int
+    windows : int array (rows,)
+        Each row's window [samples].
+    n_params : int
     """
 
-    def __init__(self, filters, channel, n_rows, n_params):
+    def __init__(self, filters, channel, windows, n_params):
+        size = filters.shape[1]
         order = sorted((int(channel[i]), i) for i in range(len(filters)) if np.any(filters[i]))
         self.index = np.array([i for _, i in order], dtype=np.int64)
-        self.taps = np.ascontiguousarray(filters[self.index].T)          # (size, F)
+        self.trend = (np.arange(size) - 0.5 * (size - 1)) / size
+        x0 = np.column_stack([np.ones(size), self.trend])
+        n = windows[self.index // n_params]
+        self.first = (size - n).astype(np.int64)
+        self.base = np.zeros((len(order), 2))
+        self.taps = np.zeros((len(order), int(n.max())))
+        for k, i in enumerate(self.index):
+            f, head = filters[i], self.first[k]
+            if head:
+                self.base[k] = np.linalg.lstsq(x0[:head], f[:head], rcond=None)[0]
+            rest = f - x0 @ self.base[k]
+            if np.max(np.abs(rest[:head]), initial=0.0) > 1e-9 * np.max(np.abs(f)):
+                raise ValueError('a filter is not baseline + window taps')
+            self.taps[k, :size - head] = rest[head:]
         self.starts = np.searchsorted([c for c, _ in order], np.arange(7)).astype(np.int64)
-        slot = -np.ones(n_rows * n_params, dtype=np.int64)
+        slot = -np.ones(len(windows) * n_params, dtype=np.int64)
         slot[self.index] = np.arange(len(order))
-        self.slot = slot.reshape(n_rows, n_params)
-        self.shape = (n_rows, n_params)
+        self.slot = slot.reshape(len(windows), n_params)
+        self.shape = (len(windows), n_params)
         self.values = np.zeros(len(order))
 
     def apply(self, buf, pos=0):
         """Return every filter's output on ``buf[pos:pos + size]`` as (rows, n_params)."""
-        _k.channel_filters(self.taps, self.starts, buf, pos, self.values)
+        _k.channel_filters(self.base, self.taps, self.first, self.trend, self.starts, buf, pos,
+                           self.values)
         out = np.zeros(self.shape[0] * self.shape[1])
         out[self.index] = self.values
         return out.reshape(self.shape)

@@ -227,20 +227,28 @@ def residual_step(vp, jrot, mass, gyro, accel, w, w_old, dt, extra, restart, dra
 
 
 @njit
-def channel_filters(wt, starts, buf, pos, out):
+def channel_filters(base, taps, first, trend, starts, buf, pos, out):
     """Fill ``out`` (F,) with FIR filters over the buffer ``buf[pos:pos + B]`` (6 channels).
 
-    ``wt`` (B, F) holds filter ``i``'s taps in column ``i``; the filters of channel ``c`` are
-    the columns ``starts[c]:starts[c + 1]``: ``out[i] = sum_j wt[j, i] buf[pos + j, c]``.
+    Filter ``i`` is a baseline ``base[i, 0] + base[i, 1] trend_j`` over the whole buffer
+    (``trend`` (B,)) plus the taps ``taps[i, :B - first[i]]`` on the samples
+    ``first[i]..B-1`` (its fault window); the filters of channel ``c`` are
+    ``starts[c]:starts[c + 1]``: ``out[i] = sum_j filter_i[j] buf[pos + j, c]``.
     """
-    for i in range(out.shape[0]):
-        out[i] = 0.0
-    for j in range(wt.shape[0]):
-        row = pos + j
-        for c in range(6):
-            y = buf[row, c]
-            for i in range(starts[c], starts[c + 1]):
-                out[i] += wt[j, i] * y
+    size = trend.shape[0]
+    for c in range(6):
+        s0 = 0.0
+        s1 = 0.0
+        for j in range(size):
+            y = buf[pos + j, c]
+            s0 += y
+            s1 += trend[j] * y
+        for i in range(starts[c], starts[c + 1]):
+            acc = 0.0
+            f = first[i]
+            for j in range(f, size):
+                acc += taps[i, j - f] * buf[pos + j, c]
+            out[i] = base[i, 0] * s0 + base[i, 1] * s1 + acc
 
 
 @njit
@@ -256,13 +264,13 @@ def row_norms(vals, slot, out):
 
 
 @njit
-def screen(wt, starts, slot, required, buf, pos, fill, vals, chi):
+def screen(base, taps, first, trend, starts, slot, required, buf, pos, fill, vals, chi):
     """Return the largest fixed-shape chi^2 of the rows ready at ``fill`` samples.
 
     ``chi`` (rows,) is filled with ``|w|^2`` of each row (:func:`channel_filters` with the
     whitened filters, :func:`row_norms`), 0 for a row needing more than ``fill`` samples.
     """
-    channel_filters(wt, starts, buf, pos, vals)
+    channel_filters(base, taps, first, trend, starts, buf, pos, vals)
     row_norms(vals, slot, chi)
     top = 0.0
     for r in range(chi.shape[0]):
