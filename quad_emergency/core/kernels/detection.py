@@ -15,7 +15,8 @@ import math
 import numpy as np
 
 from .jit import njit
-from .params import DRAG_ROT, INERTIA, INERTIA_INV, IPA_X, rotor_block
+from .params import INERTIA_INV, IPA_X, rotor_block
+from .rigid_body import angular_acceleration
 from .rotor import wrench
 
 #: fields per rotor and sample in the contribution rows: C (3), c (3), L (3), M (3)
@@ -41,21 +42,11 @@ RING_SIZE = 3
 def body_angular_acceleration(vp, gyro, out):
     """Fill ``out`` (3,) with eq. (rot_motion) without rotors [rad/s^2; body FLU].
 
-    ``I^-1 (-K_d omega - omega x I omega)`` (the body drag and the rigid body's gyroscopic
-    term; the total inertia of :func:`~.params.pack_vehicle`), in the operand order of
-    :meth:`~quad_emergency.core.dynamics.QuadrotorModel.omega_dot`, which it reproduces to the
-    bit for stopped rotors.
+    ``I^-1 (-K_d omega - omega x I omega)``: :func:`.rigid_body.angular_acceleration` with the
+    rotors stopped and no rotor moment.
     """
-    p, q, r = gyro[0], gyro[1], gyro[2]
-    h0 = vp[INERTIA] * p + vp[INERTIA + 1] * q + vp[INERTIA + 2] * r
-    h1 = vp[INERTIA + 3] * p + vp[INERTIA + 4] * q + vp[INERTIA + 5] * r
-    h2 = vp[INERTIA + 6] * p + vp[INERTIA + 7] * q + vp[INERTIA + 8] * r
-    mx = 0.0 - vp[DRAG_ROT] * p - (q * h2 - r * h1)
-    my = 0.0 - vp[DRAG_ROT + 1] * q - (r * h0 - p * h2)
-    mz = 0.0 - vp[DRAG_ROT + 2] * r - (p * h1 - q * h0)
-    for k in range(3):
-        j = INERTIA_INV + 3 * k
-        out[k] = vp[j] * mx + vp[j + 1] * my + vp[j + 2] * mz
+    none = np.zeros(4)
+    angular_acceleration(vp, gyro[0], gyro[1], gyro[2], none, none, none[0:3], out)
 
 
 @njit
