@@ -73,10 +73,10 @@ def run(quick=False):
     minima = {}
 
     add('derivative, ndarray front-end (4 rotors)', lambda: model.derivative(x4, hover))
-    add('rates, float path (4 rotors)', lambda: model.rates(s4, hover))
-    label4 = 'RK4 step, float path (4 rotors)'
+    add('rates, list front-end (4 rotors)', lambda: model.rates(s4, hover))
+    label4 = 'RK4 step, list front-end (4 rotors)'
     new4 = add(label4, lambda: model.rk4(s4, 1e-3, hover))
-    add('RK4 step, float path (relaxed hover: 2 rotors)', lambda: model.rk4(s2, 1e-3, c2))
+    add('RK4 step, list front-end (relaxed hover: 2 rotors)', lambda: model.rk4(s2, 1e-3, c2))
     sim = Simulator(vehicle, SimConfig(), x4)
     label = 'Simulator.step, open loop (sensors sampled, not read)'
     open_loop = add(label, lambda: sim.step(hover))
@@ -104,7 +104,7 @@ def run(quick=False):
         rtf, ctrl_share, per_call = [], [], []
         for _ in range(runs):
             ctrl = _TimedController(FlightController(vehicle, schedules=base.schedules))
-            res = run_scenario(sc, vehicle, controller=ctrl)
+            res = run_scenario(sc, vehicle, controller=ctrl, engine='bus')
             wall = res.summary['wall_time']
             rtf.append(res.summary['real_time_factor'])
             ctrl_share.append(ctrl.seconds / wall)
@@ -125,7 +125,7 @@ def run(quick=False):
     ctrl = FlightController(vehicle, schedules=base.schedules)
     prof = cProfile.Profile()
     prof.enable()
-    run_scenario(sc, vehicle, controller=ctrl)
+    run_scenario(sc, vehicle, controller=ctrl, engine='bus')
     prof.disable()
     stream = io.StringIO()
     stats = pstats.Stats(prof, stream=stream)
@@ -140,25 +140,24 @@ def run(quick=False):
     hot_table = md_table(('function (cProfile, R4 failure run)', 'calls', 'own time',
                           'cumulative'), hot)
 
-    verdict = 'reached' if min(float(row[2]) for row in closed) >= GOAL else 'NOT reached'
+    verdict = 'reached' if min(float(row[1]) for row in closed) >= GOAL else 'NOT reached'
     load = ', '.join(f'{v:.1f}' for v in os.getloadavg())
     return (
         f'Load average during the run: {load} (2 cores shared with other jobs: medians suffer; '
         f'the minima are the cost of the code).\n\n'
-        f'{table}\n\nBefore the float rewrite of `QuadrotorModel.rates`/`rk4`, `rk4_step` took '
-        f'39-40 us and `derivative` 6.6-7.7 us on this machine (measured at the start of the '
-        f'work, same conditions); one RK4 step now takes {new4 * 1e6:.1f} us (median; '
-        f'{minima[label4] * 1e6:.1f} us minimum). The '
-        f'bare simulator runs at {1e-3 / open_loop:.0f}x real time at 1 kHz '
-        f'(median; {1e-3 / open_min:.0f}x at the minimum step time).\n\n'
+        f'{table}\n\nThe physics is compiled (core/kernels, numba); these rows call it through '
+        f'the Python front-ends, whose argument conversion is most of what they cost: one RK4 '
+        f'step takes {new4 * 1e6:.1f} us here (median; {minima[label4] * 1e6:.1f} us minimum), '
+        f'about 1.4 us inside a compiled loop. The bare simulator runs at '
+        f'{1e-3 / open_loop:.0f}x real time at 1 kHz (median; {1e-3 / open_min:.0f}x at the '
+        f'minimum step time).\n\n'
         f'{closed_table}\n\n'
-        f'Goal: >= {GOAL:g}x real time at 1 kHz with the controller in the loop: '
-        f'**{verdict}** (not even in the best run). The last column is what the loop would '
-        f'reach if the controller cost nothing (the detector, when in the loop, is counted '
-        f'with the simulator there).\n\n{hot_table}\n\n'
-        'Reading the profile: `_stage` is the four RK4 stages of eqs. (rot_motion), '
-        '(trans_motion) in plain floats; its cost is the Python arithmetic itself (about 250 '
-        'float operations per stage at ~15 ns each), not allocation or numpy calls. The '
-        'controller\'s share is numpy per-call overhead on 3-vectors (`np.cross`, `norm`, small '
-        'matrix products) at 500 Hz. cProfile inflates small functions; the timing tables '
-        'above are without it.\n')
+        f'These closed loops run on the in-process bus step by step (`engine=\'bus\'`); the '
+        f'compiled loop (suite `fastloop`) runs the oracle scenarios several times faster. '
+        f'Goal: >= {GOAL:g}x real time at 1 kHz with the controller in the loop on the bus: '
+        f'**{verdict}** (median of every case). The last column is what the loop would reach '
+        f'if the controller cost nothing (the detector, when in the loop, is counted with the '
+        f'simulator there).\n\n{hot_table}\n\n'
+        'Reading the profile: with the physics and the laws compiled, the bus itself (sample '
+        'objects, delivery, the recorder) is most of the time. cProfile inflates small '
+        'functions; the timing tables above are without it.\n')
