@@ -132,6 +132,34 @@ def _many_runs(run_scenario, scenario, vehicle, controller_class, base, runs):
     return simulated / (time.perf_counter() - t0)
 
 
+#: a short compiled flight: imports, schedules, simulator, both laws, the loop, the detector
+_FIRST_FLIGHT = (
+    'import time; t0 = time.perf_counter()\n'
+    'from quad_emergency.core.scenario import load_scenario, run_scenario\n'
+    'from quad_emergency.core.detection import RotorFailureDetector\n'
+    'from quad_emergency.core.vehicle import load_vehicle\n'
+    'sc = load_scenario("failure_at_hover").with_overrides(duration=2.2, detection="oracle")\n'
+    'run_scenario(sc, load_vehicle())\n'
+    'run_scenario(sc.with_overrides(detection="detector"), load_vehicle())\n'
+    'print(time.perf_counter() - t0)\n')
+
+
+def _start_up():
+    """Return (cold s, cached s): a first short flight with an empty kernel cache, then again.
+
+    The cold run compiles every kernel into a fresh ``NUMBA_CACHE_DIR``; the second run loads
+    them from it. Both include the imports and the R4 gain schedule (about 1 s).
+    """
+    with tempfile.TemporaryDirectory(prefix='qe-numba-') as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        out = []
+        for _ in range(2):
+            done = subprocess.run([sys.executable, '-c', _FIRST_FLIGHT], env=env,
+                                  capture_output=True, text=True, check=True)
+            out.append(float(done.stdout.strip().splitlines()[-1]))
+        return tuple(out)
+
+
 def _baseline(quick):
     """Return (measurements, None) of :data:`BASELINE_COMMIT`, or (None, why not)."""
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -170,6 +198,8 @@ ROWS = (
     ('compiled_after_x', 'compiled loop after the detection (FT law from t = 0)', True),
     ('many_runs_x', 'many runs, compiled, oracle (simulated s per wall s, 1 core)', True),
     ('startup_s', 'import + first calls (s; compile or cache load)', False),
+    ('compile_cold_s', 'first short flight, empty kernel cache (s: compiles)', False),
+    ('startup_cached_s', 'the same flight again, kernels cached (s)', False),
 )
 
 
@@ -177,6 +207,7 @@ def run(quick=False):
     """Measure the current code and the baseline in the same run; return Markdown."""
     from quad_emergency.benchmarks.timing import md_table
     now = measure(quick)
+    now['compile_cold_s'], now['startup_cached_s'] = _start_up()
     before, why = _baseline(quick)
     rows = []
     for key, label, higher_better in ROWS:
