@@ -59,10 +59,11 @@ def test_graphs_outside_the_loop_run_on_the_bus_or_are_refused_by_name(vehicle):
         run_scenario(detector, vehicle, engine='fast')
 
 
-def test_turbulence_stays_on_the_bus(vehicle):
+def test_turbulence_and_a_gust_fly_the_same_on_both(vehicle):
     from quad_emergency.core.sim import load_sim_config
-    sc = load_scenario('step').with_overrides(duration=0.5)
-    windy = load_sim_config().with_overrides(turbulence_std=(0.5, 0.5, 0.1))
-    assert run_scenario(sc, vehicle, sim_config=windy).engine == 'bus'
-    with pytest.raises(ValueError, match='turbulence'):
-        run_scenario(sc, vehicle, sim_config=windy, engine='compiled')
+    sc = load_scenario('step').with_overrides(duration=4.0, noise=True, seed=3)
+    windy = load_sim_config().with_overrides(turbulence_std=(0.8, 0.6, 0.2), wind=(2.0, 0, 0),
+                                             gust_amplitude=(0.0, 3.0, 0.0), gust_start=1.0,
+                                             gust_duration=1.5)
+    bus, fast = _both(sc, vehicle=vehicle, sim_config=windy)
+    _same_flight(bus, fast)

@@ -12,7 +12,7 @@ delivery, the same random streams as ``bus.run``, so a flight is the same flight
   declaration, ground contact, a diverging state (the loop stops before such a step).
 
 Supported graphs (:func:`unsupported` says why another one is not): the simulator (every
-sample published, wind without turbulence or gusts), an optional oracle detector, a scenario
+sample published), an optional oracle detector, a scenario
 setpoint source, the controller node with a
 :class:`~quad_emergency.core.control.FlightController` and the recorder. A graph with the
 detector node, the guidance or slow components runs on the bus alone.
@@ -56,8 +56,6 @@ def unsupported(components):
     sim_comp = roles['sim']
     if any(e.period is not None for e in (sim_comp._odom, sim_comp._battery, sim_comp._truth)):
         return 'the simulator component decimates its outputs'
-    if sim_comp.sim._wind_varies:
-        return 'turbulence or gusts (the wind is updated in Python)'
     if type(roles['controller'].controller) is not FlightController:
         return 'the controller is not a FlightController'
     if any(c.period for c in components):
@@ -99,7 +97,7 @@ class FastLoop:
         self.log_sps = np.empty((LOG_BLOCK, 3))
         self.log_tilts = np.empty(LOG_BLOCK)
         self._streams = (sim._noise_imu[0], sim._noise_imu[1], sim._noise_odom,
-                         sim._noise_esc)
+                         sim._noise_esc, sim._noise_wind)
         self._tickers = (sim._ticks['imu'], sim._ticks['odom'], sim._ticks['esc'])
 
     # -- state between Python objects and the loop's arrays ---------------------------------
@@ -112,6 +110,8 @@ class FastLoop:
         sv[_loop.CAPACITY], sv[_loop.STOP_SPEED] = c.battery_energy, c.motor_stop_speed
         sv[_loop.GROUND], sv[_loop.STEPS] = c.ground_height, sim._steps
         sv[_loop.NOISY] = 1.0 if c.noise else 0.0
+        sv[_loop.WIND_VARIES] = 1.0 if sim._wind_varies else 0.0
+        self.wind = sim._wind_a.copy()             # samples taken keep the simulator's array
         sv[_loop.GYRO_SD:_loop.ESC_SD + 1] = (c.gyro_noise, c.accel_noise, c.position_noise,
                                               c.velocity_noise, c.attitude_noise,
                                               c.rate_noise, c.esc_noise)
@@ -185,6 +185,7 @@ class FastLoop:
         sim._t, sim._n_base = float(sv[_loop.T]), int(sv[_loop.N_BASE])
         sim._energy, sim._power = float(sv[_loop.ENERGY]), float(sv[_loop.POWER])
         sim._steps, sim._cmd = int(sv[_loop.STEPS]), self.sim_cmd.copy()
+        sim._set_wind(tuple(self.wind.tolist()))
         for tk, row in zip(self._tickers, self.ticks):
             tk.tick[:] = row
         for n, i in zip(self._streams, self.idx):
@@ -288,9 +289,10 @@ class FastLoop:
         events = sim._events
         oracle = self.oracle
         code, taken = _loop.run(
-            sim._vp, self.sv, self.s, self.sim_cmd, sim._wind_a, sim._eff_a, sim._running,
+            sim._vp, self.sv, self.s, self.sim_cmd, self.wind, sim._eff_a, sim._running,
             sim._gyro_bias, sim._accel_bias, self.ticks, self.rows[0], self.rows[1],
-            self.rows[2], self.rows[3], self.idx, self.imu, self.odom, self.esc, cv,
+            self.rows[2], self.rows[3], sim._wv, sim._turb, self.rows[4], self.idx, self.imu,
+            self.odom, self.esc, cv,
             self.cmd_held, self.fc_command, self.fc.nominal.cfg, self.fc.nominal.state,
             self.fc.nominal._diag, *self.f_args, self.fc.motor.state, self.recorder.metrics,
             float(until), CHUNK, events[0].t if events else math.inf,

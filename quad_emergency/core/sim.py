@@ -244,6 +244,7 @@ class _Ticker:
 
 
 _EMPTY = np.zeros(4)
+_NO_ROW = np.zeros(3)
 
 
 class Simulator:
@@ -304,10 +305,12 @@ class Simulator:
         self._energy = 0.0
         self._power = 0.0
         self._steps = 0
-        self._turb = [0.0, 0.0, 0.0]
+        self._wv = np.array(c.wind + c.turbulence_std + c.turbulence_time_constant
+                            + c.gust_amplitude + (c.gust_start, c.gust_duration), dtype=float)
+        self._turb = np.zeros(3)
         if any(c.turbulence_std):
             first = self._noise_wind.next()    # stationary start of the Gauss-Markov process
-            self._turb = [sd * n for sd, n in zip(c.turbulence_std, first)]
+            self._turb = np.array([sd * n for sd, n in zip(c.turbulence_std, first)])
         self._set_wind(self._wind_at(self._t))
         self._wind_varies = any(c.turbulence_std) or any(c.gust_amplitude)
         self._ticks = {name: _Ticker(self._t, rate) for name, rate in (
@@ -522,22 +525,14 @@ class Simulator:
         self._wind_a = np.array(wind_w)
 
     def _wind_at(self, t, dt=0.0):
-        """Return the wind at ``t`` after advancing the turbulence by ``dt`` [m/s; world ENU]."""
-        c = self.config
-        w = list(c.wind)
-        if dt > 0.0 and any(c.turbulence_std):
-            n = self._noise_wind.next()
-            for i in range(3):
-                a = math.exp(-dt / c.turbulence_time_constant[i])
-                self._turb[i] = a * self._turb[i] + c.turbulence_std[i] * math.sqrt(1 - a * a) \
-                    * n[i]
-        for i in range(3):
-            w[i] += self._turb[i]
-        if any(c.gust_amplitude) and c.gust_start <= t <= c.gust_start + c.gust_duration:
-            shape = 0.5 * (1.0 - math.cos(2.0 * math.pi * (t - c.gust_start) / c.gust_duration))
-            for i in range(3):
-                w[i] += c.gust_amplitude[i] * shape
-        return tuple(w)
+        """Return the wind at ``t`` after advancing the turbulence by ``dt`` [m/s; world ENU].
+
+        :func:`.kernels.plant.wind_at`; a turbulent wind takes a row of its noise stream.
+        """
+        row = self._noise_wind.next() if dt > 0.0 and _plant.turbulent(self._wv) else _NO_ROW
+        out = np.empty(3)
+        _plant.wind_at(self._wv, self._turb, float(t), float(dt), row, out)
+        return tuple(out.tolist())
 
     # -- sensors ----------------------------------------------------------------------------------
     def _sample_sensors(self):

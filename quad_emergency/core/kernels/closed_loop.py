@@ -28,7 +28,7 @@ from . import fault_tolerant as _ft
 from . import nominal as _nominal
 from .jit import njit
 from .plant import EPS_T, TICK_NEXT, add_noise, limit_command, perturb_quaternion, step, \
-    ticker_due
+    ticker_due, turbulent, wind_at
 from .rigid_body import RK4_WORK, specific_force
 from .scoring import score_truth, truth_row
 
@@ -44,10 +44,11 @@ STOP_LOG_FULL = 64    # the log buffer is full (step taken)
 # simulator scalars ``sv``
 T, T_BASE, N_BASE, DT, ENERGY, POWER, CAPACITY, STOP_SPEED, GROUND, STEPS, NOISY = range(11)
 GYRO_SD, ACCEL_SD, POS_SD, VEL_SD, ATT_SD, RATE_SD, ESC_SD = range(11, 18)
-SIM_SIZE = 18
+WIND_VARIES = 18      # 1.0: the wind is updated after every step (turbulence, gust)
+SIM_SIZE = 19
 # sensor streams (rows of ``ticks``, entries of ``idx``)
 IMU, ODOM, ESC = 0, 1, 2
-GYRO_ROW, ACCEL_ROW, ODOM_ROW, ESC_ROW = 0, 1, 2, 3
+GYRO_ROW, ACCEL_ROW, ODOM_ROW, ESC_ROW, WIND_ROW = 0, 1, 2, 3, 4
 # controller scalars ``cv``
 T_LAST = 0            # [s] the flight controller's last law call; NaN: none
 PERIOD = 1            # [s] its rate gate
@@ -106,8 +107,10 @@ def _sample_sensors(vp, sv, s, wind_w, eff, gyro_bias, accel_bias, ticks, gyro_r
 
 
 @njit
-def _blocks_left(sv, ticks, t_next, gyro_rows, odom_rows, esc_rows, idx):
-    """Return False if a sensor due at ``t_next`` [s] has no noise row left."""
+def _blocks_left(sv, ticks, t_next, gyro_rows, odom_rows, esc_rows, wind_rows, wv, idx):
+    """Return False if a sensor due at ``t_next`` [s] or the turbulence has no row left."""
+    if sv[WIND_VARIES] != 0.0 and turbulent(wv) and idx[WIND_ROW] >= wind_rows.shape[0]:
+        return False
     if sv[NOISY] == 0.0:
         return True
     if t_next >= ticks[IMU, TICK_NEXT] - EPS_T and \
@@ -156,14 +159,17 @@ def _control(vp, cv, odom, cmd_held, fc_command, n_cfg, n_state, n_diag, f_cfg, 
 
 @njit
 def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, gyro_rows,
-        accel_rows, odom_rows, esc_rows, idx, imu, odom, esc, cv, cmd_held, fc_command,
+        accel_rows, odom_rows, esc_rows, wv, turb, wind_rows, idx, imu, odom, esc, cv,
+        cmd_held, fc_command,
         n_cfg, n_state, n_diag, f_cfg, f_table, f_state, f_diag, motor, metrics, until,
         max_steps, next_event_t, oracle_at, spv, logv, log_rows, log_sps, log_tilts):
     """Advance the closed loop (see the module docstring); return (stop bits, steps taken).
 
     Every array is updated in place: ``s`` (17) the truth state, ``sv`` the simulator
-    scalars, ``sim_cmd`` (4) the limited command of the last step, ``ticks`` (3, 3) and
-    ``idx`` (4) the sample instants and noise-row indices, ``imu`` (7), ``odom`` (14) and
+    scalars, ``wind_w`` (3) and ``turb`` (3) the wind and its turbulence (``wv`` the wind
+    parameters of :func:`.plant.wind_at`, ``wind_rows`` its noise), ``sim_cmd`` (4) the
+    limited command of the last step, ``ticks`` (3, 3) and ``idx`` (5) the sample instants
+    and noise-row indices, ``imu`` (7), ``odom`` (14) and
     ``esc`` (5) the latest samples (stamp first), ``cv`` the controller scalars,
     ``cmd_held`` (4) the command the vehicle holds, ``fc_command`` (4) the flight
     controller's last output, the laws' state vectors and ``motor``, and ``metrics``.
@@ -188,7 +194,8 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
         t_next = sv[T_BASE] + (sv[N_BASE] + 1.0) * dt
         if next_event_t <= t + EPS_T or t_next >= oracle_at - EPS_T:
             return STOP_BUS, taken
-        if not _blocks_left(sv, ticks, t_next, gyro_rows, odom_rows, esc_rows, idx):
+        if not _blocks_left(sv, ticks, t_next, gyro_rows, odom_rows, esc_rows, wind_rows, wv,
+                            idx):
             return STOP_NOISE, taken
         if sv[ENERGY] >= sv[CAPACITY]:
             limit_command(vp, zero, running, cmd_lim)       # the battery is empty
@@ -206,6 +213,12 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
         sv[T] = sv[T_BASE] + sv[N_BASE] * dt
         sv[STEPS] += 1.0
         taken += 1
+        if sv[WIND_VARIES] != 0.0:
+            if turbulent(wv):
+                wind_at(wv, turb, sv[T], dt, wind_rows[idx[WIND_ROW]], wind_w)
+                idx[WIND_ROW] += 1
+            else:
+                wind_at(wv, turb, sv[T], dt, zero, wind_w)
         stop = 0
         silent = False
         if _sample_sensors(vp, sv, s, wind_w, eff, gyro_bias, accel_bias, ticks, gyro_rows,

@@ -76,3 +76,38 @@ def ticker_due(tick, t):
     j = math.floor((t - tick[TICK_T0]) / tick[TICK_PERIOD] + 1e-6) + 1
     tick[TICK_NEXT] = tick[TICK_T0] + j * tick[TICK_PERIOD]
     return True
+
+
+# -- wind ------------------------------------------------------------------------------------
+# wind parameters ``wv``: constant part, turbulence std and time constants, 1-cosine gust
+WIND, TURB_STD, TURB_TAU, GUST_AMP, GUST_START, GUST_DURATION = 0, 3, 6, 9, 12, 13
+WIND_SIZE = 14
+
+
+@njit
+def turbulent(wv):
+    """Return True if the wind has a turbulent part (a draw per step)."""
+    return wv[TURB_STD] != 0.0 or wv[TURB_STD + 1] != 0.0 or wv[TURB_STD + 2] != 0.0
+
+
+@njit
+def wind_at(wv, turb, t, dt, noise, out):
+    """Fill ``out`` (3,) with the wind at ``t`` [s] after advancing the turbulence by ``dt``.
+
+    Constant part + first-order Gauss-Markov turbulence per axis (``turb`` (3,), advanced in
+    place with the standard-normal ``noise`` row when ``dt > 0``: ``a = exp(-dt / tau)``,
+    ``x <- a x + std sqrt(1 - a^2) n``) + the 1-cosine gust ``amp (1 - cos(2 pi (t - t0) /
+    T)) / 2`` while ``t0 <= t <= t0 + T`` [m/s; world ENU].
+    """
+    if dt > 0.0 and turbulent(wv):
+        for i in range(3):
+            a = math.exp(-dt / wv[TURB_TAU + i])
+            turb[i] = a * turb[i] + wv[TURB_STD + i] * math.sqrt(1 - a * a) * noise[i]
+    for i in range(3):
+        out[i] = wv[WIND + i] + turb[i]
+    t0, length = wv[GUST_START], wv[GUST_DURATION]
+    gusty = wv[GUST_AMP] != 0.0 or wv[GUST_AMP + 1] != 0.0 or wv[GUST_AMP + 2] != 0.0
+    if gusty and t0 <= t <= t0 + length:
+        shape = 0.5 * (1.0 - math.cos(2.0 * math.pi * (t - t0) / length))
+        for i in range(3):
+            out[i] += wv[GUST_AMP + i] * shape
