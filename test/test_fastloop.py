@@ -5,8 +5,9 @@ import pytest
 
 from quad_emergency.core.scenario import load_scenario, run_scenario
 
-#: summary entries that measure the computer, not the flight
-WALL = ('wall_time', 'real_time_factor')
+#: summary entries that measure the computer, not the flight (the mission entry holds the
+#: selector's and planner's wall times; its decisions are compared apart)
+WALL = ('wall_time', 'real_time_factor', 'mission')
 
 
 def _both(scenario, **kwargs):
@@ -36,6 +37,16 @@ def test_the_compiled_loop_flies_the_bus_flight_to_the_last_bit(vehicle, name, o
     bus, fast = _both(load_scenario(name).with_overrides(**overrides), vehicle=vehicle)
     _same_flight(bus, fast)
     assert fast.summary['sim_time'] == bus.summary['sim_time'] > 2.9
+
+
+def test_the_paper_mission_with_the_oracle_lands_the_same_way(vehicle):
+    from quad_emergency.core.mission import run_mission
+    runs = [run_mission(vehicle=vehicle, detection='oracle', noise=True, seed=2,
+                        slow_latency=0.05, engine=engine)[0] for engine in ('bus', 'compiled')]
+    bus, fast = runs
+    assert bus.summary['outcome'] == 'landed' and fast.engine == 'compiled'
+    _same_flight(bus, fast)
+    assert fast.summary['mission']['events'] == bus.summary['mission']['events']
 
 
 def test_a_crash_landing_touches_down_at_the_same_instant(vehicle):

@@ -495,6 +495,33 @@ class ScenarioSetpointComponent(Component):
         self.last_t = sample.t
         return self._setpoint(sample.t) if self._tick.due(sample.t) else []
 
+    # -- what the compiled loop (core.fastloop) asks of a setpoint source --------------------
+    @property
+    def next_tick(self):
+        """Return the odometry time [s] from which the next setpoint is due."""
+        return self._tick.next
+
+    @next_tick.setter
+    def next_tick(self, t):
+        self._tick.next = float(t)
+
+    @property
+    def tick_period(self):
+        """Return the setpoint period [s]."""
+        return self._tick.period
+
+    def needs_every_odometry(self):
+        """Return True while every odometry sample must reach :meth:`handle` (never here)."""
+        return False
+
+    def wake_at(self, t):
+        """Return when odometry must reach :meth:`handle` besides the ticks [s] (never)."""
+        return math.inf
+
+    def observe(self, odom):
+        """Take note of odometry the compiled loop delivered to the controller only."""
+        self.last_t = odom.t
+
     def steady_until(self, t):
         """Return the time [s] up to which the setpoint stays what it is at ``t``, at rest.
 

@@ -23,16 +23,18 @@ import math
 import numpy as np
 
 from .control.supervisor import FAULT_TOLERANT
-from .components import (ControllerComponent, OracleDetectorComponent,
-                         ScenarioSetpointComponent, SimulatorComponent)
+from .components import (ControllerComponent, LandingSpotComponent, OracleDetectorComponent,
+                         PlannerComponent, ScenarioSetpointComponent, SimulatorComponent)
+from .mission import GuidanceComponent
 from .kernels import closed_loop as _loop
 from .recorder import FlightRecorder
 from .signals import BatterySample, ImuSample, OdometrySample, RotorSpeeds
 from .topics import BATTERY, IMU, ODOM, ROTOR_SPEEDS, SETPOINT, TRUTH, TRUTH_ROTORS
 
 _ROLES = {SimulatorComponent: 'sim', OracleDetectorComponent: 'oracle',
-          ScenarioSetpointComponent: 'setpoint', ControllerComponent: 'controller',
-          FlightRecorder: 'recorder'}
+          ScenarioSetpointComponent: 'setpoint', GuidanceComponent: 'setpoint',
+          ControllerComponent: 'controller', FlightRecorder: 'recorder',
+          LandingSpotComponent: 'slow', PlannerComponent: 'slow'}
 #: steps per kernel call at most (bounds the time between checks of the stop condition)
 CHUNK = 100_000
 #: rows the loop logs before it hands them to the recorder
@@ -47,7 +49,7 @@ def unsupported(components):
         role = _ROLES.get(type(c))
         if role is None:
             return f'{type(c).__name__} ({c.name}) is not part of the compiled loop'
-        if role in roles:
+        if role in roles and role != 'slow':
             return f'two {role} components'
         roles[role] = c
     for role in ('sim', 'setpoint', 'controller', 'recorder'):
@@ -81,7 +83,7 @@ class FastLoop:
         if why:
             raise ValueError(f'the compiled loop cannot run this graph: {why}')
         self.bus = bus
-        by_role = {_ROLES[type(c)]: c for c in bus.components}
+        by_role = {_ROLES[type(c)]: c for c in bus.components}   # one each, but 'slow'
         self.sim_comp = by_role['sim']
         self.sim = self.sim_comp.sim
         self.oracle = by_role.get('oracle')
@@ -136,8 +138,9 @@ class FastLoop:
             self.sim_comp.command_t
         self.cv = cv
         sp_comp, rec = self.setpoint_comp, self.recorder
-        self.spv = np.array([sp_comp._tick.next, sp_comp._tick.period,
-                             sp_comp.steady_until(self.sim._t), 0.0])
+        t = self.sim._t
+        self.spv = np.array([sp_comp.next_tick, sp_comp.tick_period, sp_comp.steady_until(t),
+                             0.0, sp_comp.wake_at(t)])
         self.logv = np.array([rec._next_log, rec.log_period, 1.0 if rec.map is None else 0.0,
                               0.0])
         self.cmd_held = np.array(self.sim_comp.command, dtype=float)
@@ -202,7 +205,7 @@ class FastLoop:
             sim._odom = self._odometry()
             comp._seen[ODOM] = sim._odom.t
             self.ctrl_comp.odom = sim._odom
-            self.setpoint_comp.last_t = sim._odom.t
+            self.setpoint_comp.observe(sim._odom)
         comp.command = self.cmd_held.copy()
         comp.command_t = None if math.isnan(cv[_loop.CMD_T]) else float(cv[_loop.CMD_T])
         self.ctrl_comp.next_tick = float(cv[_loop.NEXT_TICK])
@@ -217,7 +220,7 @@ class FastLoop:
             sp = self.ctrl_comp.setpoint
             sp = Setpoint(float(cv[_loop.SP_T]), np.array(sp.pos_w), np.array(sp.vel_w))
             self.ctrl_comp.setpoint = self.recorder.setpoint = sp
-            self.setpoint_comp._tick.next = float(self.spv[_loop.SPV_NEXT])
+            self.setpoint_comp.next_tick = self.spv[_loop.SPV_NEXT]
             self.bus.counts[SETPOINT] = self.bus.counts.get(SETPOINT, 0) + ticks
             self.spv[_loop.SPV_TICKS] = 0.0
         if self._fresh:                         # the recorder's newest truth sample
@@ -245,13 +248,13 @@ class FastLoop:
         bus = self.bus
         if bus.t is None:
             bus.start()
-        while self.ctrl_comp.setpoint is None and bus.t < until - 1e-9 and \
-                not (stop and stop()):
-            bus.spin_once()                      # the loop extrapolates a setpoint it has
-            self.bus_steps += 1
         self._load()
         try:
             while bus.t < until - 1e-9 and not (stop and stop()):
+                if self.ctrl_comp.setpoint is None or \
+                        self.setpoint_comp.needs_every_odometry():
+                    self._bus_step()          # the loop needs a setpoint to extrapolate
+                    continue
                 code, taken = self._advance(until)
                 if code & _loop.STOP_COMMAND:
                     from .control import ControlDesignError
@@ -269,14 +272,11 @@ class FastLoop:
                     self._deliver([(BATTERY, self._battery()),
                                    (TRUTH_ROTORS, RotorSpeeds(t, self.s[13:17].copy())),
                                    (TRUTH, self._truth())])
+                    self.logv[_loop.LOG_NEXT] = self.recorder._next_log
                 if code & _loop.STOP_SETPOINT:
                     self._setpoint_tick()
                 if code & _loop.STOP_BUS:
-                    self._store()
-                    self._loaded = False
-                    bus.spin_once()
-                    self.bus_steps += 1
-                    self._load()
+                    self._bus_step()
                 else:
                     bus.t = float(self.sv[_loop.T])
         finally:
@@ -284,10 +284,21 @@ class FastLoop:
                 self._store()
         return bus.t
 
+    def _bus_step(self):
+        """Let the bus take one step (the objects hold the state meanwhile)."""
+        self._store()
+        self._loaded = False
+        self.bus.spin_once()
+        self.bus_steps += 1
+        self._load()
+
     def _advance(self, until):
         sim, cv = self.sim, self.cv
         events = sim._events
         oracle = self.oracle
+        bus_at = oracle.at if oracle is not None and not oracle.done else math.inf
+        if self.bus._delayed:
+            bus_at = min(bus_at, self.bus._delayed[0][0] + 1e-9)
         code, taken = _loop.run(
             sim._vp, self.sv, self.s, self.sim_cmd, self.wind, sim._eff_a, sim._running,
             sim._gyro_bias, sim._accel_bias, self.ticks, self.rows[0], self.rows[1],
@@ -296,8 +307,7 @@ class FastLoop:
             self.cmd_held, self.fc_command, self.fc.nominal.cfg, self.fc.nominal.state,
             self.fc.nominal._diag, *self.f_args, self.fc.motor.state, self.recorder.metrics,
             float(until), CHUNK, events[0].t if events else math.inf,
-            oracle.at if oracle is not None and not oracle.done else math.inf,
-            self.spv, self.logv, self.log_rows, self.log_sps, self.log_tilts)
+            bus_at, self.spv, self.logv, self.log_rows, self.log_sps, self.log_tilts)
         self.calls += 1
         self.kernel_steps += taken
         self._fresh += taken
@@ -309,19 +319,16 @@ class FastLoop:
     def _setpoint_tick(self):
         """Give the setpoint source the step's odometry and deliver its setpoint."""
         odom = self._odometry()
-        comp, spv, counts = self.setpoint_comp, self.spv, self.bus.counts
-        comp._tick.next = float(spv[_loop.SPV_NEXT])       # after the loop's silent ticks
-        counts[SETPOINT] = counts.get(SETPOINT, 0) + int(spv[_loop.SPV_TICKS])
+        comp, spv, bus = self.setpoint_comp, self.spv, self.bus
+        comp.next_tick = spv[_loop.SPV_NEXT]                # after the loop's silent ticks
+        bus.counts[SETPOINT] = bus.counts.get(SETPOINT, 0) + int(spv[_loop.SPV_TICKS])
         spv[_loop.SPV_TICKS] = 0.0
-        out = comp.handle(ODOM, odom, odom.t)
-        spv[_loop.SPV_NEXT] = comp._tick.next
+        bus._publish(comp, comp.handle(ODOM, odom, odom.t))
+        bus._deliver(odom.t)                     # setpoint, state, requests (slow: delayed)
+        self._set_setpoint(self.cv, self.ctrl_comp.setpoint)
+        spv[_loop.SPV_NEXT] = comp.next_tick
         spv[_loop.SPV_STEADY_UNTIL] = comp.steady_until(odom.t)
-        counts[SETPOINT] += len(out)
-        for name, sample in out:
-            for c in self.bus.subscribers.get(name, ()):
-                c.handle(name, sample, odom.t)
-            if name == SETPOINT:
-                self._set_setpoint(self.cv, sample)
+        spv[_loop.SPV_WAKE] = comp.wake_at(odom.t)
 
 
 __all__ = ['CHUNK', 'FastLoop', 'unsupported']

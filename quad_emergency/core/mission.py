@@ -265,6 +265,45 @@ class GuidanceComponent(Component):
             self._event(t, f'{sample.source}: {sample.code}: {sample.message}')
         return []
 
+    # -- what the compiled loop (core.fastloop) asks of a setpoint source --------------------
+    @property
+    def next_tick(self):
+        """Return the odometry time [s] from which the next setpoint is due."""
+        return self.next_setpoint
+
+    @next_tick.setter
+    def next_tick(self, t):
+        self.next_setpoint = float(t)
+
+    @property
+    def tick_period(self):
+        """Return the setpoint period [s]."""
+        return self.config.setpoint_period
+
+    def needs_every_odometry(self):
+        """Return True while every odometry sample matters (STABILIZE watches the spin-up)."""
+        return self.phase == STABILIZE
+
+    def wake_at(self, t):
+        """Return when odometry must reach :meth:`handle` besides the ticks [s].
+
+        The end of the flight plan in FOLLOW and DESCEND (the switch to TOUCHDOWN), else never.
+        """
+        if self.phase in (FOLLOW, DESCEND):
+            return self.path.t0 + self.path.duration
+        return math.inf
+
+    def observe(self, odom):
+        """Take note of odometry the compiled loop delivered to the controller only."""
+        self.odom = odom
+
+    def steady_until(self, t):
+        """Return the time [s] up to which the setpoint stays the hold position, at rest.
+
+        ``inf`` while holding (HOLD, SAFE_HOLD), else ``t`` (the setpoint moves).
+        """
+        return math.inf if self.phase in (HOLD, SAFE_HOLD) else t
+
     def _fault(self, status, t):
         if status.imu_fault:
             self._event(t, f'IMU not trusted: {status.imu_fault}')
@@ -423,7 +462,7 @@ PAPER_START_W = (500.0, 500.0, 550.0)
 def run_mission(map_path=None, start_w=PAPER_START_W, failed_rotors=(4,), failure_time=2.0,
                 duration=900.0, vehicle=None, config=None, landing_config=None,
                 sim_config=None, detection='detector', noise=None, seed=None, wind=None,
-                slow_latency='measured'):
+                slow_latency='measured', engine='auto'):
     """Simulate the whole emergency landing; return (ScenarioResult, Mission).
 
     The vehicle hovers at ``start_w`` on four rotors; ``failed_rotors`` stop at
@@ -433,6 +472,7 @@ def run_mission(map_path=None, start_w=PAPER_START_W, failed_rotors=(4,), failur
     down. Every part is a component of the graph on the in-process bus, wired as the ROS
     nodes are. The run ends at ground contact (``outcome`` landed/crashed), a collision with
     the map, or ``duration``. The summary gains a ``mission`` entry (:meth:`Mission.report`).
+    ``engine`` is :func:`~.scenario.run_scenario`'s (the compiled loop where it can).
     """
     import time
     from .components import LandingSpotComponent, PlannerComponent
@@ -465,7 +505,7 @@ def run_mission(map_path=None, start_w=PAPER_START_W, failed_rotors=(4,), failur
         log_rate=20.0)
     result = run_scenario(scenario, vehicle, sim_config, guidance=mission.guidance,
                           components=(mission.selector, mission.planner),
-                          slow_latency=slow_latency)
+                          slow_latency=slow_latency, engine=engine)
     result.summary['mission'] = mission.report(result)
     return result, mission
 

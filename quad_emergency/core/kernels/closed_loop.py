@@ -61,7 +61,7 @@ SP_VEL = 9            # 3 values [m/s; world ENU]
 CMD_T = 12            # [s] stamp of the newest command; NaN: none
 CTRL_SIZE = 13
 # setpoint source ``spv``: its tick on odometry stamps, and how long its output stays put
-SPV_NEXT, SPV_PERIOD, SPV_STEADY_UNTIL, SPV_TICKS = range(4)
+SPV_NEXT, SPV_PERIOD, SPV_STEADY_UNTIL, SPV_TICKS, SPV_WAKE = range(5)
 # recorder ``logv``: its log tick, whether rows are logged here (no map to check), rows logged
 LOG_NEXT, LOG_PERIOD, LOG_HERE, LOG_COUNT = range(4)
 
@@ -162,7 +162,7 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
         accel_rows, odom_rows, esc_rows, wv, turb, wind_rows, idx, imu, odom, esc, cv,
         cmd_held, fc_command,
         n_cfg, n_state, n_diag, f_cfg, f_table, f_state, f_diag, motor, metrics, until,
-        max_steps, next_event_t, oracle_at, spv, logv, log_rows, log_sps, log_tilts):
+        max_steps, next_event_t, bus_at, spv, logv, log_rows, log_sps, log_tilts):
     """Advance the closed loop (see the module docstring); return (stop bits, steps taken).
 
     Every array is updated in place: ``s`` (17) the truth state, ``sv`` the simulator
@@ -173,10 +173,12 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
     ``esc`` (5) the latest samples (stamp first), ``cv`` the controller scalars,
     ``cmd_held`` (4) the command the vehicle holds, ``fc_command`` (4) the flight
     controller's last output, the laws' state vectors and ``motor``, and ``metrics``.
-    Thresholds [s]: ``until`` (stop when reached), ``next_event_t`` (a failure scheduled),
-    ``oracle_at`` (the oracle's declaration); ``inf`` for none. ``spv``: the setpoint
-    source's tick; a tick before ``SPV_STEADY_UNTIL`` (its output is constant with zero
-    velocity until then) only re-stamps the setpoint here, a later one returns. ``logv``: the
+    Thresholds [s]: ``until`` (stop when reached), ``next_event_t`` (a failure scheduled, it
+    applies at the start of a step), ``bus_at`` (the bus must take the step that reaches it:
+    the oracle's declaration, a delayed answer of a slow component); ``inf`` for none.
+    ``spv``: the setpoint source's tick; a tick before ``SPV_STEADY_UNTIL`` (its output is
+    constant with zero velocity until then) only re-stamps the setpoint here, a later one
+    returns, and so does odometry at ``SPV_WAKE`` (the source must see it). ``logv``: the
     recorder's log tick; with ``LOG_HERE`` the rows go into ``log_rows``, ``log_sps``,
     ``log_tilts`` (``LOG_COUNT`` of them), else the loop returns at the tick.
     """
@@ -192,7 +194,7 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
         if t >= until - EPS_T:
             return STOP_UNTIL, taken
         t_next = sv[T_BASE] + (sv[N_BASE] + 1.0) * dt
-        if next_event_t <= t + EPS_T or t_next >= oracle_at - EPS_T:
+        if next_event_t <= t + EPS_T or t_next >= bus_at - EPS_T:
             return STOP_BUS, taken
         if not _blocks_left(sv, ticks, t_next, gyro_rows, odom_rows, esc_rows, wind_rows, wv,
                             idx):
@@ -229,6 +231,8 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
                     silent = True               # the same setpoint, stamped after the law
                 else:
                     stop |= STOP_SETPOINT
+            if odom[0] >= spv[SPV_WAKE] - EPS_T:
+                stop |= STOP_SETPOINT
             if not _control(vp, cv, odom, cmd_held, fc_command, n_cfg, n_state, n_diag,
                             f_cfg, f_table, f_state, f_diag, motor):
                 return stop | STOP_COMMAND, taken
