@@ -103,9 +103,22 @@ def measure(quick=False):
                                                compiled)
         out['many_runs_x'] = _many_runs(run_scenario, sc, vehicle, FlightController, base,
                                         4 if quick else 12)
+        out.update(_paper_mission(vehicle, 'oracle'))
+        out.update(_paper_mission(vehicle, 'detector'))
     except TypeError:
         pass
     return out
+
+
+def _paper_mission(vehicle, detection):
+    """Return the paper mission's loop and set-up wall times [s] (noise on, seed 0)."""
+    from quad_emergency.core.mission import run_mission
+    t0 = time.perf_counter()
+    res, _ = run_mission(vehicle=vehicle, detection=detection, noise=True, seed=0)
+    total = time.perf_counter() - t0
+    loop = res.summary['wall_time']
+    return {f'mission_{detection}_loop_s': loop, f'mission_{detection}_setup_s': total - loop,
+            f'mission_{detection}_engine': res.engine}
 
 
 def _closed_loop(run_scenario, scenario, vehicle, controller_class, base, runs, kwargs):
@@ -202,6 +215,10 @@ ROWS = (
     ('compiled_oracle_x', 'compiled loop, R4 fails at 2 s, oracle (x real time)', True),
     ('compiled_after_x', 'compiled loop after the detection (FT law from t = 0)', True),
     ('many_runs_x', 'many runs, compiled, oracle (simulated s per wall s, 1 core)', True),
+    ('mission_oracle_loop_s', 'paper mission (215 s), oracle: loop wall time (s)', False),
+    ('mission_oracle_setup_s', 'paper mission, oracle: set-up (GVD, schedules, trims; s)',
+     False),
+    ('mission_detector_loop_s', 'paper mission, detector: loop wall time (s)', False),
     ('compile_cold_s', 'first short flight, empty kernel cache (s: compiles)', False),
     ('startup_cached_s', 'the same flight again, kernels cached (s)', False),
 )
