@@ -255,8 +255,13 @@ def run(quick=False):
             f'**{"reached" if after >= GOAL_AFTER else "NOT reached"}** ({after:.1f}x); many '
             f'runs >= 800 simulated s per wall s: '
             f'**{"reached" if now["many_runs_x"] >= 800 else "NOT reached"}** '
-            f'({now["many_runs_x"]:.0f}). The compiled loop returns to Python at the setpoint '
-            f'and log ticks (100 Hz each).\n')
+            f'({now["many_runs_x"]:.0f}); the paper mission in <= 1.5 s of loop time: '
+            f'{now["mission_oracle_loop_s"]:.2f} s with the oracle '
+            f'({now["mission_oracle_engine"]} engine), {now["mission_detector_loop_s"]:.1f} s '
+            f'with the detector ({now["mission_detector_engine"]} engine). The compiled loop '
+            f'returns to Python at the setpoint ticks that change the setpoint (the path: '
+            f'100 Hz), at log ticks with a map to check (20 Hz in the mission) and for the '
+            f'steps that need the graph.\n')
 
 
 if __name__ == '__main__':
