@@ -68,6 +68,7 @@ from scipy import stats
 
 from .dynamics import QuadrotorModel
 from .kernels import detection as _k
+from .kernels.params import pack_vehicle
 from .fileio import ConfigError, Fields, load_yaml_mapping, replace_from_mapping
 from .signals import FaultStatus
 
@@ -76,7 +77,9 @@ PAIR_HYPOTHESES = ((1, 3), (2, 4))
 DECAY_MODES = ('instant', 'lag')
 LEVEL = 'level'
 GAP = 'gap'
-_EPS_T = 1e-9          # [s] time tolerance
+_EPS_T = _k.EPS_T      # [s] time tolerance
+_SHAPE3 = (3,)
+_FLOAT = np.dtype(float)
 _TINY = 1e-12
 
 
@@ -447,6 +450,13 @@ class ShapeBank:
         self._white_fir = _FilterSet(self.white, channel.ravel(), self.windows, p_max)
         self._raw_fir = _FilterSet(self.raw, channel.ravel(), self.windows, p_max)
         self._chi = np.zeros(self.n_rows)
+        # the level rows alone, for the compiled level test (:func:`.kernels.detection.
+        # level_tests`): their parameter filters and floored metric
+        lv = np.array([m == LEVEL for m in self.modes])
+        self.level_fir = _FilterSet(raw[lv].reshape(-1, size), channel[lv].ravel(),
+                                    self.windows[lv], p_max)
+        self.level_chol = chol[lv]
+        self.level_required = self.required[lv]
 
     def whitened(self, buf):
         """Return (w (rows, n_params), chi^2 (rows,)) of the buffer (size, 6): [D, e].
@@ -588,7 +598,9 @@ class TemplateBank:
     ``sigma^2 / T'P T`` plus the model-error floor: an unknown acceleration step (std ``f``)
     or rate step from the onset, ``f^2 (T'P r / T'P T)^2`` with ``r`` that unit ramp/step.
     The channels' estimates combine into the GLR of a common amplitude ``A`` (the lost
-    fraction) and a chi^2 of their disagreement (goodness of fit).
+    fraction) and a chi^2 of their disagreement (goodness of fit). Compiled:
+    :func:`.kernels.detection.template_glr` forms each template entry in its window
+    (:func:`.kernels.detection.template_value`) and tests it; this class holds its arrays.
 
     Parameters
     ----------
@@ -611,7 +623,6 @@ class TemplateBank:
         x0 = np.column_stack([np.ones(size), (j - 0.5 * (size - 1)) / size])
         self.gram_inv = np.linalg.inv(x0.T @ x0)              # (2, 2)
         self.x0 = x0
-        self.x0_tail = x0[size - n_max:]                      # rows of the newest n_max
         jj = np.arange(1, n_max + 1)                          # hist rows 1..n_max
         first = (n_max - windows)[:, None]                    # hist row of the onset sample o
         self.mask = (jj[None, :] > first).astype(float)       # (n, n_max)
@@ -620,7 +631,6 @@ class TemplateBank:
         self.e1 = np.exp(-t / tm) * self.mask
         self.e2 = np.exp(-2.0 * t / tm) * self.mask
         self.lift_lag = 0.5 * tm * (1.0 - self.e2) * self.mask
-        self.base_row = n_max - windows                       # (n,)
         # projected unit ramp and step of each window (for the floors), newest n_max rows
         tt = np.maximum(0.0, j[None, :] - (size - 1 - windows[:, None])) * dt   # (n, B)
         step = (tt > 0.0).astype(float)
@@ -636,65 +646,15 @@ class TemplateBank:
         """Return ``rows`` (k, B) with the baseline (offset + trend) projected out."""
         return rows - (rows @ self.x0) @ self.gram_inv @ self.x0.T
 
-    def templates(self, hist, hyp):
-        """Return the templates (modes, windows, n_max, H, 6) from the history.
-
-        ``hist`` is (n_max + 1, 4, FIELDS), oldest first (row 0 = the sample before the
-        longest window); ``hyp`` (H, 4) selects the rotors of each hypothesis.
-        """
-        hh = np.einsum('hi,tif->thf', hyp, hist)              # (n_max + 1, H, 12)
-        base = hh[self.base_row]                              # (n, H, 12)
-        seg = hh[1:]                                          # (n_max, H, 12)
-        mask = self.mask[:, :, None, None]
-        d_c = seg[None, :, :, 0:3] - base[:, None, :, 0:3]
-        out = []
-        for mode in self.modes:
-            if mode == 'instant':
-                ang = -d_c + (seg[None, :, :, 9:12] - base[:, None, :, 9:12])
-                lin = -seg[None, :, :, 6:9] * mask
-            else:
-                ang = (-d_c + base[:, None, :, 3:6] * self.lift_lag[:, :, None, None]
-                       + seg[None, :, :, 9:12]
-                       - base[:, None, :, 9:12] * self.e1[:, :, None, None])
-                lin = -(seg[None, :, :, 6:9]
-                        - base[:, None, :, 6:9] * self.e2[:, :, None, None]) * mask
-            out.append(np.concatenate([ang * mask, lin], axis=3))
-        return np.stack(out)
-
-    def glr(self, buf, tmpl):
-        """Return (g, A, fit, dof, g_noise), each (modes, windows, H), for buffer (B, 6).
-
-        ``g`` and ``A`` combine the channels' amplitude estimates with the floored variances;
-        ``fit`` is their disagreement (chi^2 with ``dof`` degrees of freedom); ``g_noise`` is
-        the data-space likelihood ratio with the sensor noise alone (for isolation).
-        """
-        tail = buf[self.size - self.n_max:]
-        py = tail - self.x0_tail @ (self.gram_inv @ (self.x0.T @ buf))   # (n_max, 6)
-        u = np.einsum('mnjhc,jc->mnhc', tmpl, py)
-        q = np.einsum('jk,mnjhc->mnkhc', self.x0_tail, tmpl)
-        energy = np.einsum('mnjhc,mnjhc->mnhc', tmpl, tmpl) \
-            - np.einsum('mnkhc,kl,mnlhc->mnhc', q, self.gram_inv, q)
-        pr = np.einsum('mnjhc,nj->mnhc', tmpl, self.ramp_p)
-        ps = np.einsum('mnjhc,nj->mnhc', tmpl, self.step_p)
-        info = energy / self.noise_var                       # per unit amplitude^2
-        active = info > 1.0
-        safe = np.where(energy > _TINY, energy, 1.0)
-        var = self.noise_var / safe + (self.floor_ramp * pr / safe) ** 2 \
-            + (self.floor_step * ps / safe) ** 2
-        weight = np.where(energy > _TINY, 1.0 / var, 0.0)
-        est = u / safe
-        wsum = weight.sum(axis=3)
-        wa = (weight * est).sum(axis=3)
-        ok = wsum > _TINY
-        amp = np.where(ok, wa / np.where(ok, wsum, 1.0), 0.0)
-        g = np.where(ok & (amp > 0.0), wa * amp, 0.0)
-        fit = (weight * (est - amp[..., None]) ** 2).sum(axis=3)
-        dof = np.maximum(active.sum(axis=3) - 1, 1)
-        un = (u / self.noise_var).sum(axis=3)
-        en = info.sum(axis=3)
-        g_noise = np.where((un > 0.0) & (en > _TINY), un * un / np.where(en > _TINY, en, 1.0),
-                           0.0)
-        return g, amp, fit, dof, g_noise
+    def kernel_blocks(self):
+        """Return the arrays of :func:`.kernels.detection.template_glr` (workspace blocks)."""
+        return dict(
+            t_modes=np.array([_k.MODE_INSTANT if m == 'instant' else _k.MODE_LAG
+                              for m in self.modes], dtype=np.int64),
+            t_windows=self.windows.astype(np.int64), t_lift=self.lift_lag, t_e1=self.e1,
+            t_e2=self.e2, t_x0=self.x0, t_gram=self.gram_inv, t_ramp=self.ramp_p,
+            t_step=self.step_p, t_noise=self.noise_var, t_floor_ramp=self.floor_ramp,
+            t_floor_step=self.floor_step)
 
 
 def _inv_chol(v, floors):
@@ -707,19 +667,15 @@ def _inv_chol(v, floors):
 def _glr_metric(chol, z, sig):
     """Return (g, A, fit) of parameters z (rows, P) against signatures sig (rows, H, P).
 
-    ``chol`` (rows, P, P) whitens each row's parameters (``V^-1 = L L'``);
-    ``g = (s' V^-1 z)^2 / (s' V^-1 s)`` for ``A = s' V^-1 z / s' V^-1 s > 0`` (else 0) and
-    ``fit = z' V^-1 z - g``.
+    ``chol`` (rows, P, P) whitens each row's parameters (``V^-1 = L L'``); per row
+    :func:`.kernels.detection.glr_metric`.
     """
-    w = np.einsum('rpq,rp->rq', chol, z)
-    sw = np.einsum('rpq,rhp->rhq', chol, sig)        # L' s
-    num = np.einsum('rq,rhq->rh', w, sw)
-    den = np.einsum('rhq,rhq->rh', sw, sw)
-    ok = den > _TINY
-    safe = np.where(ok, den, 1.0)
-    amp = np.where(ok, num / safe, 0.0)
-    g = np.where(ok & (amp > 0.0), num * num / safe, 0.0)
-    return g, amp, np.einsum('rp,rp->r', w, w)[:, None] - g
+    shape = sig.shape[:2]
+    g, amp, fit = np.zeros(shape), np.zeros(shape), np.zeros(shape)
+    z, sig = np.ascontiguousarray(z, dtype=float), np.ascontiguousarray(sig, dtype=float)
+    for r in range(shape[0]):
+        _k.glr_metric(np.ascontiguousarray(chol[r]), z[r], sig[r], g[r], amp[r], fit[r])
+    return g, amp, fit
 
 
 def _ls_rows(x, n_fault):
@@ -734,90 +690,77 @@ class _MotorModel:
 
     The exact solution of the simulator's motor ODE for a held command (a ramp at the slew
     limit, then the exponential); commands are clipped like the motors clip them
-    (``[0, max_rotor_speed]`` in each rotor's spin direction).
+    (``[0, max_rotor_speed]`` in each rotor's spin direction). The state is the vector
+    :attr:`state` (``MS_*`` of :mod:`.kernels.detection`) and the pending commands
+    :attr:`queue`; :func:`.kernels.detection.motor_advance` and
+    :func:`.kernels.detection.motor_command` do the work.
+
+    Parameters
+    ----------
+    vehicle : Vehicle
+    vp : float64 array, optional
+        Its kernel parameters (default: packed here).
+    state : float64 array (MS_SIZE,), optional
+        Where the state lives (a view into the detector's workspace).
     """
 
-    def __init__(self, vehicle):
-        self.tau = vehicle.motor_time_constant
-        self.amax = vehicle.max_rotor_acceleration
-        self.wmax = vehicle.max_rotor_speed
+    def __init__(self, vehicle, vp=None, state=None):
+        self.vp = vp if vp is not None else pack_vehicle(vehicle)
         self.spin = tuple(float(s) for s in vehicle.spin)
-        self.t = None
-        self.w = None
-        self.cmd = None
-        self.pending = []
-        self.dead = ()            # 1-based rotors known to be lost: they follow no command
+        self.state = state if state is not None else np.zeros(_k.MS_SIZE)
+        self.state[:] = 0.0
+        self.state[_k.MS_T] = math.nan
+        self.state[_k.MS_RUN:_k.MS_RUN + 4] = 1.0
+        self.queue = np.zeros((16, 5))
+        self._w0 = np.zeros(4)
 
-    def limit(self, cmd):
-        """Return the command the motors would follow (clipped, NaN-free by the caller)."""
-        out = []
-        for i, (c, s) in enumerate(zip(cmd, self.spin)):
-            c = float(c) * s
-            out.append(0.0 if not c > 0.0 or (i + 1) in self.dead else s * min(c, self.wmax))
-        return out
+    @property
+    def t(self):
+        """Return the model time [s], None before the first command."""
+        t = self.state[_k.MS_T]
+        return None if math.isnan(t) else float(t)
+
+    @property
+    def w(self):
+        """Return the predicted signed speeds [rad/s] (list of 4), None before a command."""
+        return None if self.t is None else self.state[_k.MS_W:_k.MS_W + 4].tolist()
+
+    @property
+    def dead(self):
+        """Return the 1-based rotors known to be lost (they follow no command)."""
+        return tuple(i + 1 for i in range(4) if self.state[_k.MS_RUN + i] == 0.0)
 
     def kill(self, rotors):
         """Mark ``rotors`` (1-based) as lost: speed 0 from now on, whatever the command."""
-        self.dead = tuple(sorted(set(self.dead) | set(rotors)))
-        if self.t is None:
-            return
         for k in rotors:
-            self.w[k - 1] = 0.0
-        self.cmd = self.limit(self.cmd)
-        self.pending = [(t, self.limit(c)) for t, c in self.pending]
+            _k.motor_kill(self.state, self.queue, k - 1)
 
     def command(self, t, cmd, w0=None):
         """Take a command valid from time ``t`` [s]; return False if it came late.
 
         The first command starts the model at ``w0`` (measured speeds) or at the command.
         """
-        cmd = self.limit(cmd)
-        if self.t is None:
-            self.t, self.cmd = t, cmd
-            self.w = list(w0) if w0 is not None else list(cmd)
-            return True
-        if t <= self.t + _EPS_T:
-            self.cmd = cmd
-            return t >= self.t - _EPS_T
-        self.pending.append((t, cmd))
-        return True
+        cmd = np.asarray(cmd, dtype=float)
+        if w0 is not None:
+            self._w0[:] = w0
+        while True:
+            done = _k.motor_command(self.vp, self.state, self.queue, float(t), cmd, self._w0,
+                                    w0 is not None)
+            if done != _k.QUEUE_FULL:
+                return bool(done)
+            self.queue = np.concatenate([self.queue, np.zeros_like(self.queue)])
 
     def advance(self, t):
         """Propagate the predicted speeds to time ``t`` [s] through the pending commands."""
-        while self.pending and self.pending[0][0] <= t + _EPS_T:
-            tc, cmd = self.pending.pop(0)
-            self._propagate(tc - self.t)
-            self.t, self.cmd = tc, cmd
-        self._propagate(t - self.t)
-        self.t = t
-
-    def _propagate(self, h):
-        if h <= 0.0:
-            return
-        tau, a = self.tau, self.amax
-        w = self.w
-        for i, c in enumerate(self.cmd):
-            d = c - w[i]
-            step = h
-            if abs(d) > a * tau:                    # slew-rate limited part
-                t1 = (abs(d) - a * tau) / a
-                if step <= t1:
-                    w[i] += math.copysign(a * step, d)
-                    continue
-                w[i] += math.copysign(a * t1, d)
-                step -= t1
-                d = c - w[i]
-            w[i] = c - d * math.exp(-step / tau)
+        _k.motor_advance(self.vp, self.state, self.queue, float(t))
 
     def speeds_at(self, t):
         """Return the predicted speeds at ``t`` >= the model time without moving the model."""
         if self.t is None:
             return None
-        saved = (self.t, list(self.w), self.cmd, list(self.pending))
-        self.advance(max(t, self.t))
-        out = list(self.w)
-        self.t, self.w, self.cmd, self.pending = saved
-        return out
+        state = self.state.copy()
+        _k.motor_advance(self.vp, state, self.queue, max(float(t), self.t))
+        return state[_k.MS_W:_k.MS_W + 4].tolist()
 
 
 # -- IMU health ----------------------------------------------------------------------------------
@@ -854,65 +797,71 @@ class ImuHealth:
         Largest plausible ``|accel_b|`` [m/s^2].
     """
 
-    def __init__(self, config, accel_limit):
+    def __init__(self, config, accel_limit, params=None, state=None):
         self.config = config
         self.accel_limit = accel_limit
+        self.params = params if params is not None else np.zeros(_k.HP_SIZE)
+        self.params[[_k.HP_GYRO_RANGE, _k.HP_ACCEL_LIMIT, _k.HP_MARGIN, _k.HP_IMPLAUSIBLE,
+                     _k.HP_STUCK, _k.HP_EVIDENCE]] = (
+            config.gyro_range, accel_limit, config.specific_force_margin,
+            config.implausible_samples, config.stuck_samples, config.noise_evidence)
+        self.state = state if state is not None else np.zeros(_k.HS_SIZE)
         self.reset()
 
     def reset(self):
         """Forget the stream (a ground test)."""
-        self._last = None
-        self._repeats = [0, 0]        # gyro, accel: samples equal to the one before
-        self._changing = 0
-        self.noisy = False            # the stream has shown its noise (stuck check armed)
-        self._bad = 0
-        self.bad_sample = False       # the latest sample is implausible (not used)
+        self.state[:] = 0.0
         self.reason = ''
+
+    @property
+    def noisy(self):
+        """Return True once the stream has shown its noise (the stuck check is armed)."""
+        return bool(self.state[_k.HS_NOISY])
+
+    @property
+    def bad_sample(self):
+        """Return True if the latest sample is implausible (it is not used)."""
+        return bool(self.state[_k.HS_WHY])
 
     @property
     def repeating(self):
         """Return True if the latest sample repeats the one before (gyro or accel)."""
-        return max(self._repeats) > 0
+        return max(self.state[_k.HS_REPEATS:_k.HS_REPEATS + 2]) > 0
 
     def check(self, t, gyro, accel):
         """Return '' (trusted), IMU_STUCK or IMU_IMPLAUSIBLE after the sample at ``t`` [s].
 
-        ``gyro`` [rad/s] and ``accel`` [m/s^2] are lists of 3 floats (body FLU), compared
-        bit for bit with the previous sample's.
+        ``gyro`` [rad/s] and ``accel`` [m/s^2] are 3 floats (body FLU), compared bit for bit
+        with the previous sample's (:func:`.kernels.detection.health_check`).
         :attr:`reason` then says why in words.
         """
-        c = self.config
-        last = self._last
-        rep = self._repeats
-        if last is not None:
-            rep[0] = rep[0] + 1 if gyro == last[0] else 0
-            rep[1] = rep[1] + 1 if accel == last[1] else 0
-        self._last = (gyro, accel)
-        self._changing = 0 if rep[0] or rep[1] else self._changing + 1
-        if self._changing >= c.noise_evidence:
-            self.noisy = True
-        ax, ay, az = accel
-        norm = math.sqrt(ax * ax + ay * ay + az * az)
-        why = ''
-        if max(gyro) >= c.gyro_range or -min(gyro) >= c.gyro_range:
-            why = (f'gyro {[round(x, 2) for x in gyro]} rad/s at or beyond its range '
-                   f'{c.gyro_range:g} rad/s')
-        elif norm > self.accel_limit or az < -c.specific_force_margin:
-            why = (f'specific force {[round(x, 2) for x in accel]} m/s^2: no rotor thrust '
-                   f'explains it (|a| <= {self.accel_limit:.1f}, a_z >= '
-                   f'-{c.specific_force_margin:g} m/s^2)')
-        self._bad = self._bad + 1 if why else 0
-        self.bad_sample = bool(why)
-        if why and self._bad >= c.implausible_samples:
-            self.reason = f'implausible for {self._bad} samples at t = {t:.4f} s: {why}'
+        code = _k.health_check(self.params, self.state, np.asarray(gyro, dtype=float),
+                               np.asarray(accel, dtype=float))
+        return self.explain(t, code)
+
+    def explain(self, t, code):
+        """Return the code's name ('' for trusted) and set :attr:`reason` for a fault."""
+        if code == _k.IMU_OK:
+            return ''
+        c, st = self.config, self.state
+        gyro = st[_k.HS_LAST:_k.HS_LAST + 3].tolist()
+        accel = st[_k.HS_LAST + 3:_k.HS_LAST + 6].tolist()
+        if code == _k.IMU_IMPLAUSIBLE_CODE:
+            if st[_k.HS_WHY] == 1.0:
+                why = (f'gyro {[round(x, 2) for x in gyro]} rad/s at or beyond its range '
+                       f'{c.gyro_range:g} rad/s')
+            else:
+                why = (f'specific force {[round(x, 2) for x in accel]} m/s^2: no rotor thrust '
+                       f'explains it (|a| <= {self.accel_limit:.1f}, a_z >= '
+                       f'-{c.specific_force_margin:g} m/s^2)')
+            self.reason = (f'implausible for {int(st[_k.HS_BAD])} samples at t = {t:.4f} s: '
+                           f'{why}')
             return IMU_IMPLAUSIBLE
-        n = max(rep) + 1
-        if c.stuck_samples and self.noisy and n >= c.stuck_samples:
-            which = 'gyro' if rep[0] >= rep[1] else 'accelerometer'
-            self.reason = (f'stuck: the {which} repeated the same values for {n} samples up to '
-                           f't = {t:.4f} s with advancing stamps')
-            return IMU_STUCK
-        return ''
+        rep = st[_k.HS_REPEATS:_k.HS_REPEATS + 2]
+        which = 'gyro' if rep[0] >= rep[1] else 'accelerometer'
+        self.reason = (f'stuck: the {which} repeated the same values for {int(max(rep)) + 1} '
+                       f'samples up to t = {t:.4f} s with advancing stamps')
+        return IMU_STUCK
 
 
 # -- the detector ---------------------------------------------------------------------------------
@@ -943,6 +892,23 @@ class Decision:
     esc_agrees: object = None
 
 
+class _StateField:
+    """A detector attribute kept in the kernels' state vector ``st`` (NaN for None)."""
+
+    def __init__(self, index, kind, doc, optional=False):
+        self.index, self.kind, self.optional = index, kind, optional
+        self.__doc__ = doc
+
+    def __get__(self, det, owner=None):
+        if det is None:
+            return self
+        value = det._st[self.index]
+        return None if self.optional and math.isnan(value) else self.kind(value)
+
+    def __set__(self, det, value):
+        det._st[self.index] = math.nan if value is None else value
+
+
 class RotorFailureDetector:
     """Model-based detector and isolator of lost rotors (see the module docstring).
 
@@ -967,8 +933,7 @@ class RotorFailureDetector:
     """
 
     def __init__(self, vehicle, config=None, screen=True, record=False):
-        self.screen = bool(screen)
-        self.record = bool(record)
+        self._record = bool(record)
         if config is None:
             config = load_detection_config()
         elif isinstance(config, dict):
@@ -1004,39 +969,70 @@ class RotorFailureDetector:
         self._hist_len = self.templates.n_max + 1
         full = self.model.rotors.wrench([s * vehicle.max_rotor_speed for s in vehicle.spin],
                                         (0.0, 0.0, 0.0))[2]     # f_max per rotor [N]
-        self.health = ImuHealth(config, sum(full) / vehicle.mass + config.specific_force_margin)
+        self._accel_limit = sum(full) / vehicle.mass + config.specific_force_margin
         self._drag_per_mass = tuple(k / vehicle.mass for k in vehicle.translational_drag[:2])
-        self._drag = np.array((config.airspeed_filter_time,) + self._drag_per_mass)
-        self._gyro, self._accel = np.zeros(3), np.zeros(3)     # the sample, for the kernels
-        self._w_old, self._w_new = np.zeros(4), np.zeros(4)
+        self._screen = bool(screen)
         self.reset()
 
     # -- state --------------------------------------------------------------------------------
+    def _workspace(self):
+        """Return the blocks of the compiled state (:func:`.kernels.detection.pack_workspace`).
+
+        Constants (the filters, the metrics, the template arrays) and the state, zeroed: the
+        residual buffer ``buf`` (2 B, 6) [D (3) [rad/s], e (3) [m/s^2]] and the per-rotor
+        prediction history ``hist`` (2 n, 4, FIELDS), both written twice (ring buffers).
+        """
+        bank, tb, c = self.bank, self.templates, self.config
+        b, n, n_h = self.buffer_size, self._hist_len, len(self.hypotheses)
+        dp = np.zeros(_k.DP_SIZE)
+        dp[_k.DP_MASS] = self._mass
+        dp[_k.DP_DRAG:_k.DP_DRAG + 3] = (c.airspeed_filter_time,) + self._drag_per_mass
+        dp[_k.DP_PERIOD], dp[_k.DP_MAX_GAP], dp[_k.DP_WARMUP] = c.period, c.max_gap, c.warmup
+        dp[_k.DP_SCREEN] = self._screen
+        dp[_k.DP_FIT_LEVEL], dp[_k.DP_FIT_ALLOW] = self._fit_level, c.fit_allowance
+        dp[_k.DP_MIN_LOSS], dp[_k.DP_MAX_LOSS] = c.min_loss_fraction, c.max_loss_fraction
+        sf, lf = bank._white_fir, bank.level_fir
+        n_rows = int(np.sum(self._level_rows)) + len(tb.modes) * len(tb.windows)
+        blocks = dict(
+            st=np.zeros(_k.ST_SIZE), dp=dp, hp=np.zeros(_k.HP_SIZE), hs=np.zeros(_k.HS_SIZE),
+            ms=np.zeros(_k.MS_SIZE), buf=np.zeros((2 * b, 6)),
+            hist=np.zeros((2 * n, 4, TemplateBank.FIELDS)),
+            contrib=np.zeros((4, TemplateBank.FIELDS)),
+            contrib_prev=np.zeros((4, TemplateBank.FIELDS)), w=np.zeros((2, 4)),
+            jrot=self._jrot, trend=sf.trend, s_base=sf.base, s_taps=sf.taps, s_vals=sf.values,
+            chi=np.zeros(bank.n_rows), l_base=lf.base, l_taps=lf.taps, l_vals=lf.values,
+            l_chol=bank.level_chol, fit_dof=self._fit_dof, hyp=self._hmat,
+            hh=np.zeros((n, n_h, TemplateBank.FIELDS)), z=np.zeros(bank.n_params),
+            sig=np.zeros((n_h, bank.n_params)), g=np.zeros((n_rows, n_h)),
+            amp=np.zeros((n_rows, n_h)), fit_ok=np.zeros((n_rows, n_h)),
+            g_iso=np.zeros((n_rows, n_h)), ring=np.zeros(_k.RING_SIZE, dtype=np.int64),
+            s_first=sf.first, s_starts=sf.starts, s_slot=sf.slot,
+            required=bank.required.astype(np.int64), l_first=lf.first, l_starts=lf.starts,
+            l_slot=lf.slot, l_required=bank.level_required.astype(np.int64),
+            **tb.kernel_blocks())
+        return blocks
+
     def reset(self):
         """Forget everything (decision, residuals, motor model, counters): a ground test."""
-        b = self.buffer_size
-        self._motor = _MotorModel(self.vehicle)
-        self._buf = np.zeros((2 * b, 6))     # residuals [D (3), e (3)], written twice
-        n = self._hist_len
-        self._hist = np.zeros((2 * n, 4, TemplateBank.FIELDS))   # per-rotor prediction
-        self._ring = np.zeros(_k.RING_SIZE, dtype=np.int64)      # buffer positions, fill
-        self._st = np.zeros(_k.ST_SIZE)      # residuals, last sample, airspeed filter
-        self._contrib = np.zeros((4, TemplateBank.FIELDS))      # this sample's (C, c, L, M)
-        self._contrib_prev = np.zeros((4, TemplateBank.FIELDS))
-        self._prev = None              # time [s] of the last IMU sample in the windows
-        self._t_imu = None
-        self._armed_at = None
+        self._fw, self._iw, ws = _k.pack_workspace(self._workspace())
+        self._ws = ws
+        self._st, self._buf, self._hist, self._ring = ws['st'], ws['buf'], ws['hist'], ws['ring']
+        self._motor = _MotorModel(self.vehicle, self._vp, ws['ms'])
+        self.health = ImuHealth(self.config, self._accel_limit, ws['hp'], ws['hs'])
+        st = self._st
+        st[[_k.ST_T_IMU, _k.ST_PREV, _k.ST_ARMED_AT]] = math.nan
+        st[_k.ST_PY_EVAL] = self._record
         self._sig_cache = None
         self._esc_count = [0, 0, 0, 0]
         self._esc_since = None
         self._esc_flag = ()
         self._esc_seen = False
+        self._esc_col = None           # column of the open set ESC telemetry flags, or None
         self._t_esc = None
         self._t_cmd = None
         self._w_measured = None
         self._active = np.arange(len(self.hypotheses))   # rotor sets still tested
-        self._gap = None               # (t before the dropout, level rows, their parameters)
-        self.health.reset()
+        self._gap_ref = None           # (t before the dropout, level rows, their parameters)
         self.decision = None           # the first (latched) decision
         self.decisions = []            # every decision: the first, then further failures
         self.imu_fault = ''            # FaultStatus.imu_fault: '' or IMU_STUCK/IMU_IMPLAUSIBLE
@@ -1044,18 +1040,88 @@ class RotorFailureDetector:
         self.imu_faults = 0            # episodes of an untrusted IMU stream
         self.envelope_refusals = 0     # decisions refused: estimated airspeed > airspeed_limit
         self.airspeed_estimate = None  # [m/s] at the last decision attempt (drag residual)
-        self.monitor_refusals = 0      # post-latch samples the IMU alone passed, refused
-        #                                (above monitor_turn_limit), or whose screen
-        #                                statistic reached the threshold with telemetry but
-        #                                no ESC flag (the bank is then not run)
         self.history = []              # with record=True: (t, g per set, g_noise per set)
-        self.max_statistic = 0.0       # largest g (or its chi^2 bound) of the last sample
-        self.peak_statistic = 0.0      # largest max_statistic since the reset
         self.rejected = {'nonfinite': 0, 'shape': 0, 'out_of_order': 0, 'late_command': 0}
-        self.gaps = 0                  # IMU dropouts (intervals > max_gap periods)
-        self.filled_samples = 0        # samples interpolated across single lost samples
         self.esc_disagreements = 0     # ESC flags the IMU did not confirm within esc_timeout
-        self.samples = 0               # accepted IMU samples
+        self._sync_esc()
+
+    # the state the kernels keep in ``st`` (counters, times; NaN for None)
+    samples = _StateField(_k.ST_SAMPLES, int, 'accepted IMU samples')
+    gaps = _StateField(_k.ST_GAPS, int, 'IMU dropouts (intervals > max_gap periods)')
+    filled_samples = _StateField(_k.ST_FILLED, int,
+                                 'samples interpolated across single lost samples')
+    max_statistic = _StateField(_k.ST_MAX, float,
+                                'largest g (or its chi^2 bound) of the last sample')
+    peak_statistic = _StateField(_k.ST_PEAK, float, 'largest max_statistic since the reset')
+    monitor_refusals = _StateField(
+        _k.ST_MON_REF, int, 'post-latch samples the IMU alone passed, refused (above '
+        'monitor_turn_limit), or whose screen statistic reached the threshold with telemetry '
+        'but no ESC flag (the bank is then not run)')
+    _t_imu = _StateField(_k.ST_T_IMU, float, 'time of the last accepted IMU sample [s]', True)
+    _prev = _StateField(_k.ST_PREV, float, 'time [s] of the last IMU sample in the windows',
+                        True)
+    _armed_at = _StateField(_k.ST_ARMED_AT, float, 'the tests run from this time [s]', True)
+
+    @property
+    def screen(self):
+        """Return True if a sample the fixed-shape screen clears skips the tests."""
+        return self._screen
+
+    @screen.setter
+    def screen(self, value):
+        self._screen = bool(value)
+        self._ws['dp'][_k.DP_SCREEN] = self._screen
+
+    @property
+    def record(self):
+        """Return True if every evaluated sample is kept in :attr:`history`."""
+        return self._record
+
+    @record.setter
+    def record(self, value):
+        self._record = bool(value)
+        self._st[_k.ST_PY_EVAL] = self._record
+
+    @property
+    def imu_fault(self):
+        """Return '' while the IMU is trusted, else IMU_STUCK or IMU_IMPLAUSIBLE."""
+        return self._imu_fault
+
+    @imu_fault.setter
+    def imu_fault(self, code):
+        self._imu_fault = code
+        self._st[_k.ST_IMU_FAULT] = bool(code)
+
+    @property
+    def _gap(self):
+        """Return the across-dropout test's reference (:meth:`_gap_reference`) or None."""
+        return self._gap_ref if self._st[_k.ST_GAP] else None
+
+    @_gap.setter
+    def _gap(self, ref):
+        self._gap_ref = ref
+        self._st[_k.ST_GAP] = ref is not None
+
+    @property
+    def _active(self):
+        """Return the indices of the rotor sets still tested."""
+        return self._act
+
+    @_active.setter
+    def _active(self, act):
+        self._act = np.asarray(act, dtype=int)
+        self._ws['hyp'][:len(self._act)] = self._hmat[self._act]
+        self._st[_k.ST_NACT] = len(self._act)
+
+    def _sync_esc(self):
+        """Give the kernels the threshold and the post-latch mode of the ESC state."""
+        esc_h = self._esc_hypothesis()
+        act = self._active
+        self._esc_col = int(np.flatnonzero(act == esc_h)[0]) if esc_h in act else None
+        th = self.thresholds
+        self._st[_k.ST_FLOOR] = th.confirm if self._esc_col is not None else th.detect
+        self._st[_k.ST_SCREEN_ONLY] = bool(self.decisions and self._esc_seen
+                                           and self._esc_col is None)
 
     @property
     def armed(self):
@@ -1200,6 +1266,7 @@ class RotorFailureDetector:
                                                 f'the last one ({self._t_esc!r} s)')
         self._t_esc = t
         self._esc_seen = True
+        self._sync_esc()
         if self._motor.t is None:
             self._w_measured = speeds          # starts the motor model at the first command
         pred = self._motor.speeds_at(t) if self._motor.t is not None and t >= self._motor.t \
@@ -1234,10 +1301,31 @@ class RotorFailureDetector:
                 stacklevel=2)
             self._esc_since = None                     # warn once per timeout
         self._esc_flag = flagged
+        self._sync_esc()
         return True
 
     def update_imu(self, sample):
-        """Process one IMU sample (ImuSample); return False (and warn) if it is rejected."""
+        """Process one IMU sample (ImuSample); return False (and warn) if it is rejected.
+
+        A sample of float arrays goes straight to :func:`.kernels.detection.imu_step` (the
+        checks, the health, the motor model, the residuals, the screen and the tests in one
+        call); Python only handles what its code asks for (:meth:`_after_step`).
+        """
+        t = getattr(sample, 't', None)
+        gyro = getattr(sample, 'gyro_b', None)
+        accel = getattr(sample, 'accel_b', None)
+        if isinstance(t, float) and type(gyro) is np.ndarray and type(accel) is np.ndarray \
+                and gyro.shape == _SHAPE3 and accel.shape == _SHAPE3 \
+                and gyro.dtype == _FLOAT and accel.dtype == _FLOAT:
+            code = _k.imu_step(self._vp, self._fw, self._iw, self._motor.queue, t, gyro, accel)
+            if not code:
+                return True
+            if not code & _k.STEP_REJECT:
+                return self._after_step(code, t)
+        return self._update_imu_checked(sample)
+
+    def _update_imu_checked(self, sample):
+        """Check an IMU sample in Python (reasons, warnings), then take it like update_imu."""
         t, gyro = self._check('IMU', sample, 'gyro_b', 3)
         if gyro is None:
             return False
@@ -1250,50 +1338,32 @@ class RotorFailureDetector:
         if self._t_imu is not None and t <= self._t_imu + _EPS_T:
             return self._reject('out_of_order', f'IMU sample at t = {t!r} s is not newer than '
                                                 f'the last one ({self._t_imu!r} s)')
-        self.samples += 1
-        self._t_imu = t
-        code = self.health.check(t, gyro, accel)
-        if code:
-            self._distrust_imu(t, code)
+        gyro, accel = np.array(gyro), np.array(accel)
+        code = _k.imu_step(self._vp, self._fw, self._iw, self._motor.queue, t, gyro, accel)
+        return self._after_step(code, t) if code else True
+
+    def _after_step(self, code, t):
+        """Do what the code of :func:`.kernels.detection.imu_step` asks for; return True."""
+        if code & _k.STEP_IMU_FAULT:
+            self._distrust_imu(t, self.health.explain(t, int(self._ws['hs'][_k.HS_CODE])))
             return True
-        if self.health.bad_sample:             # one implausible sample: treated as lost
-            return True
-        prev_t = self._prev
-        motor = self._motor
-        if motor.t is None:                    # no command yet: nothing to predict
-            self._prev = None
-            return True
-        w_old, w_new = self._w_old, self._w_new
-        w_old[:] = motor.w
-        motor.advance(t)
-        w_new[:] = motor.w
-        periods = (t - prev_t) / self.config.period if prev_t is not None else math.inf
-        restart = prev_t is None or periods > self.config.max_gap
-        if restart:
-            self._gap = None
-            if prev_t is not None:
-                self.gaps += 1
-                warnings.warn(DetectorInputWarning(
-                    f'IMU dropout: {t - prev_t:.4f} s without samples before t = {t:.4f} s; '
-                    f'residual windows restarted, tests re-arm after {self.config.warmup} s'),
-                    stacklevel=2)
-                self._gap = self._gap_reference(prev_t)
-            self._restart(t)
-        self._gyro[:] = gyro
-        self._accel[:] = accel
-        self.filled_samples += _k.residual_step(
-            self._vp, self._jrot, self._mass, self._gyro, self._accel, w_new, w_old,
-            0.0 if restart else t - prev_t, 0 if restart else int(round(periods)) - 1, restart,
-            self._drag, self._st, self._contrib, self._contrib_prev, self._buf, self._hist,
-            self._ring)
-        self._prev = t
-        if self.imu_fault and self.armed:      # a warm-up of trusted samples since the fault
+        if code & _k.STEP_DROPOUT:
+            prev_t = self._prev
+            self.gaps += 1
+            warnings.warn(DetectorInputWarning(
+                f'IMU dropout: {t - prev_t:.4f} s without samples before t = {t:.4f} s; '
+                f'residual windows restarted, tests re-arm after {self.config.warmup} s'),
+                stacklevel=3)
+            self._gap = self._gap_reference(prev_t)
+            hs = self._ws['hs']
+            code = _k.imu_resume(self._vp, self._fw, self._iw, t, hs[_k.HS_LAST:_k.HS_LAST + 3],
+                                 hs[_k.HS_LAST + 3:_k.HS_LAST + 6])
+        if code & _k.STEP_TRUSTED:          # a warm-up of trusted samples since the fault
             self.imu_fault = self.imu_fault_reason = ''
-        # a sample repeating the last one of a noisy stream may be the start of a freeze:
-        # no decision from it
-        held = self.health.noisy and self.health.repeating
-        if self._active.size and not held and (self.armed or self._gap is not None):
-            self._evaluate(t)
+        if code & _k.STEP_EVALUATE:
+            self._evaluate(t, bool(code & _k.STEP_RUN_BANK))
+        elif code & _k.STEP_CANDIDATE:
+            self._decide(t, *self._kernel_tests())
         return True
 
     # -- internals ----------------------------------------------------------------------------
@@ -1323,16 +1393,6 @@ class RotorFailureDetector:
         p = self._pos
         return t_before, ready, bank.parameters(self._buf[p:p + bank.size])
 
-    def _restart(self, t):
-        """Re-arm after the warm-up (start, dropout); the residual windows restart empty.
-
-        :func:`.kernels.detection.residual_step` empties them (``D = 0``, fill 0) when it takes
-        the sample.
-        """
-        self._armed_at = max(self._armed_at if self._armed_at is not None else t,
-                             t + self.config.warmup)
-        self.max_statistic = 0.0
-
     def _contributions(self, gyro, w):
         """Return each rotor's predicted part [C = 0, c, L, M] (4, 12) at body rates ``gyro``.
 
@@ -1344,58 +1404,57 @@ class RotorFailureDetector:
                          np.asarray(w, dtype=float), out)
         return out
 
-    def _evaluate(self, t):
-        """Run every ready test of the open rotor sets; record a decision if one passes."""
-        bank, th, c = self.bank, self.thresholds, self.config
-        act = self._active
-        ring = self._ring
-        p, fill = int(ring[_k.RING_POS]), int(ring[_k.RING_FILL])
-        esc_h = self._esc_hypothesis()
-        esc_col = int(np.flatnonzero(act == esc_h)[0]) if esc_h in act else None
-        floor = th.confirm if esc_col is not None else th.detect
-        full = fill >= bank.size
-        run_bank = self.armed
-        if self.decisions and self._esc_seen and esc_col is None:
-            # after the first decision, with telemetry, only a rotor the ESC flags can be
-            # declared: the bank is not run (it costs ~1 ms a sample in the manoeuvring
-            # relaxed hover, where the IMU statistic is high and means nothing)
-            if run_bank:
-                top = bank.screen(self._buf, p, bank.size)
-                self.max_statistic = top
-                if top >= floor:
-                    self.monitor_refusals += 1
-            return
-        if run_bank and self.screen:
-            top = bank.screen(self._buf, p, fill)
-            if top < 0.5 * floor:                 # nothing near a decision: skip the tests
-                self.max_statistic = top
-                self.peak_statistic = max(self.peak_statistic, top)
-                run_bank = False
-                if self._gap is None:
-                    return
-        buf = self._buf[p:p + bank.size]
-        n = self._hist_len
-        hpos = int(ring[_k.RING_HPOS])
-        hist = self._hist[hpos:hpos + n]
-        hyp = self._hmat[act]
-        cur = hist[-1]                                           # (4, 12) now
-        # level signature: minus the open sets' current contribution
-        lift, lin = -(hyp @ cur[:, 3:6]), -(hyp @ cur[:, 6:9])
-        parts = self._gap_tests(t, buf, lift, lin)
+    def _evaluate(self, t, run_bank):
+        """Run the across-dropout test and (``run_bank``) the bank; declare what passes.
+
+        The screen ran in :func:`.kernels.detection.imu_step`; Python runs the tests of the
+        samples it hands over (an across-dropout test open, or ``record``).
+        """
+        p = self._pos
+        buf = self._buf[p:p + self.bank.size]
+        parts = self._gap_tests(t, buf)
         if run_bank:
-            parts += self._bank_tests(buf, hist, hyp, lift, lin, full)
+            parts.append(self._kernel_tests(run=True))
         parts = [x for x in parts if x[4]]
         if not parts:
             return
-        g = np.concatenate([x[0] for x in parts])
-        amp = np.concatenate([x[1] for x in parts])
-        fit_ok = np.concatenate([x[2] for x in parts])
-        g_iso = np.concatenate([x[3] for x in parts])
+        g, amp, fit_ok, g_iso = (np.concatenate([x[k] for x in parts]) for k in range(4))
         rows = [r for x in parts for r in x[4]]
         self.max_statistic = float(g.max())
         self.peak_statistic = max(self.peak_statistic, self.max_statistic)
         if self.record:
             self.history.append((t, g.max(axis=0), g_iso.max(axis=0)))
+        self._decide(t, g, amp, fit_ok, g_iso, rows)
+
+    def _kernel_tests(self, run=False):
+        """Return the bank's tests of the open sets (g, A, fit passes, g for isolation, rows).
+
+        The arrays are (rows, H), from :func:`.kernels.detection.bank_tests` (``run``: now,
+        else :func:`.kernels.detection.imu_step` just ran them); rows are (mode, window)
+        labels.
+        """
+        ws = self._ws
+        if run:
+            self._st[_k.ST_ROWS] = _k.bank_tests(self._fw, self._iw)
+        n, n_h = int(self._st[_k.ST_ROWS]), len(self._active)
+        bank, tb = self.bank, self.templates
+        lv = self._level_rows & (bank.required <= self._fill)
+        labels = [(LEVEL, int(m)) for m in bank.windows[lv]]
+        if n > len(labels):
+            labels += [(m, int(nw)) for m in tb.modes for nw in tb.windows]
+        return (ws['g'][:n, :n_h].copy(), ws['amp'][:n, :n_h].copy(),
+                ws['fit_ok'][:n, :n_h] != 0.0, ws['g_iso'][:n, :n_h].copy(), labels)
+
+    def _decide(self, t, g, amp, fit_ok, g_iso, rows):
+        """Declare the rotor set whose test (rows, H) passes, if any (threshold, isolation).
+
+        ``g``, ``amp``, ``fit_ok``, ``g_iso`` are the tests of the open sets, ``rows`` their
+        (mode, window) labels.
+        """
+        th, c = self.thresholds, self.config
+        act = self._active
+        esc_col = self._esc_col
+        floor = float(self._st[_k.ST_FLOOR])
         plausible = (amp >= c.min_loss_fraction) & (amp <= c.max_loss_fraction) & fit_ok \
             & (g >= floor)
         if not plausible.any():
@@ -1412,7 +1471,8 @@ class RotorFailureDetector:
             confirmed[:, esc_col] = plausible[:, esc_col] \
                 & (margin[:, esc_col] >= th.confirm_isolation)
         passing = imu | confirmed
-        if not passing.any() or not self._inside_envelope(t, buf):
+        p = self._pos
+        if not passing.any() or not self._inside_envelope(t, self._buf[p:p + self.bank.size]):
             return
         r, h = np.unravel_index(np.argmax(np.where(passing, g_iso, -1.0)), g.shape)
         channel = 'imu' if imu[r, h] else 'imu+esc'
@@ -1432,30 +1492,7 @@ class RotorFailureDetector:
             loss_fraction=float(amp[r, h]), confidence=1.0 / (1.0 + odds), channel=channel,
             esc_agrees=esc_agrees))
 
-    def _bank_tests(self, buf, hist, hyp, lift, lin, full):
-        """Return the level and (full buffer) template test parts of the rotor sets ``hyp``.
-
-        Each part is (g, A, fit passes, g for isolation, row labels (mode, window)), the
-        arrays (rows, H).
-        """
-        bank, c = self.bank, self.config
-        g_l, a_l, f_l, _ = bank.glr(bank.parameters(buf), bank.signatures(lift, 0 * lift, lin))
-        lv = self._level_rows & (bank.required <= self._fill)
-        g_l, a_l, f_l = g_l[lv], a_l[lv], f_l[lv]
-        parts = [(g_l, a_l, f_l <= self._fit_level + c.fit_allowance * g_l, g_l,
-                  [(LEVEL, int(m)) for m in bank.windows[lv]])]
-        if full:
-            tb = self.templates
-            g, amp, fit, dof, g_noise = tb.glr(buf, tb.templates(hist, hyp))
-            shape = (-1, hyp.shape[0])
-            g, amp, fit, dof, g_noise = (x.reshape(shape) for x in (g, amp, fit, dof, g_noise))
-            fit_ok = fit <= self._fit_dof[np.minimum(dof, len(self._fit_dof) - 1)] \
-                + c.fit_allowance * g
-            parts.append((g, amp, fit_ok, g_noise,
-                          [(m, int(nw)) for m in tb.modes for nw in tb.windows]))
-        return parts
-
-    def _gap_tests(self, t, buf, lift, lin):
+    def _gap_tests(self, t, buf):
         """Return the across-dropout test part ([] unless a dropout ended recently).
 
         The level rows' parameters now minus those just before the dropout, against the level
@@ -1473,6 +1510,10 @@ class RotorFailureDetector:
         ready = ready0 & (bank.required <= self._fill)
         if not ready.any():
             return []
+        cur = self._hist[self._hpos + self._hist_len - 1]         # (4, 12) now
+        hyp = self._hmat[self._active]
+        # level signature: minus the open sets' current contribution
+        lift, lin = -(hyp @ cur[:, 3:6]), -(hyp @ cur[:, 6:9])
         dz = (bank.parameters(buf) - z0)[ready]
         sig = bank.signatures(lift, 0 * lift, lin)[ready]
         g, amp, fit = bank.glr_gap(dz, sig, ready)
@@ -1540,6 +1581,7 @@ class RotorFailureDetector:
                                  if len(h) == 1 and h[0] not in dead], dtype=int)
         self._prev = None
         self._gap = None
+        self._sync_esc()
 
     def _esc_hypothesis(self):
         """Return the index of the hypothesis ESC telemetry names, or None."""

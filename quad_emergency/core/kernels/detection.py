@@ -15,7 +15,8 @@ import math
 import numpy as np
 
 from .jit import njit
-from .params import INERTIA_INV, IPA_X, rotor_block
+from .params import ACC_MAX, INERTIA_INV, IPA_X, T_MOTOR, rotor_block
+from .plant import limit_command
 from .rigid_body import angular_acceleration
 from .rotor import wrench
 
@@ -30,7 +31,35 @@ ST_YAW = 12       # integrated gyro z [rad]
 ST_DRAG = 13      # filtered drag residual (2), frame that does not spin [m/s^2]
 ST_AIRSPEED = 15  # de-rotated, filtered drag airspeed [m/s]
 ST_TURN = 16      # airspeed x |yaw rate| [m/s^2]
-ST_SIZE = 17
+ST_T_IMU = 17     # time of the last accepted IMU sample [s]; NaN: none
+ST_PREV = 18      # time of the last sample in the windows [s]; NaN: the windows restart
+ST_ARMED_AT = 19  # the tests run from this time [s]; NaN: no command yet
+ST_SAMPLES = 20   # accepted IMU samples
+ST_GAPS = 21      # IMU dropouts
+ST_FILLED = 22    # samples interpolated across single lost samples
+ST_MAX = 23       # largest g (or its chi^2 bound) of the last sample
+ST_PEAK = 24      # largest ST_MAX since the reset
+ST_MON_REF = 25   # post-latch refusals (RotorFailureDetector.monitor_refusals)
+ST_GAP = 26       # 1.0: an across-dropout test is open (Python runs the tests)
+ST_IMU_FAULT = 27  # 1.0: the IMU stream is not trusted
+ST_FLOOR = 28     # the GLR threshold now (lowered while ESC telemetry flags an open set)
+ST_SCREEN_ONLY = 29  # 1.0: after a decision with telemetry and no ESC flag: screen only
+ST_NACT = 30      # rotor sets still tested (the first rows of the ``hyp`` block)
+ST_PY_EVAL = 31   # 1.0: Python runs every evaluation (``record``)
+ST_ROWS = 32      # rows of ``g``, ``amp``, ``fit_ok``, ``g_iso`` the last tests filled
+ST_SIZE = 33
+# offsets in the detector parameters ``dp`` (float64, DP_SIZE)
+DP_MASS = 0       # [kg]
+DP_DRAG = 1       # the airspeed filter's time constant [s] and K_D / m in x, y [1/s] (3)
+DP_PERIOD = 4     # nominal IMU period [s]
+DP_MAX_GAP = 5    # [IMU periods]
+DP_WARMUP = 6     # [s]
+DP_SCREEN = 7     # 1.0: skip the tests of a sample the screen clears
+DP_FIT_LEVEL = 8  # chi^2 fit threshold of the level rows
+DP_FIT_ALLOW = 9  # fit_allowance [-]
+DP_MIN_LOSS = 10  # min_loss_fraction [-]
+DP_MAX_LOSS = 11  # max_loss_fraction [-]
+DP_SIZE = 12
 # offsets in the ring-buffer counters ``ring`` (int64)
 RING_POS = 0      # next row of the residual buffer
 RING_HPOS = 1     # next row of the contribution history
@@ -270,3 +299,649 @@ def screen(base, taps, first, trend, starts, slot, required, buf, pos, fill, val
         elif chi[r] > top:
             top = chi[r]
     return top
+
+
+# -- the hypothesis tests -------------------------------------------------------------------------
+TINY = 1e-12      # energies and weights below this count as 0
+MODE_INSTANT = 0  # template modes (TemplateBank.modes)
+MODE_LAG = 1
+
+
+@njit
+def glr_metric(chol, z, sig, g, amp, fit):
+    """Fill ``g``, ``amp``, ``fit`` (H,) of one row's parameters ``z`` (P,), signatures (H, P).
+
+    ``chol`` (P, P) whitens the parameters (``V^-1 = L L'``); the GLR of a common amplitude
+    ``g = (s' V^-1 z)^2 / (s' V^-1 s)`` for ``A = s' V^-1 z / s' V^-1 s > 0`` (else 0) and
+    ``fit = z' V^-1 z - g``.
+    """
+    n_p = z.shape[0]
+    w = np.zeros(n_p)
+    chi = 0.0
+    for q in range(n_p):
+        acc = 0.0
+        for p in range(n_p):
+            acc += chol[p, q] * z[p]
+        w[q] = acc
+        chi += acc * acc
+    for h in range(sig.shape[0]):
+        num = 0.0
+        den = 0.0
+        for q in range(n_p):
+            sw = 0.0
+            for p in range(n_p):
+                sw += chol[p, q] * sig[h, p]
+            num += w[q] * sw
+            den += sw * sw
+        ok = den > TINY
+        safe = den if ok else 1.0
+        a = num / safe if ok else 0.0
+        amp[h] = a
+        g[h] = num * num / safe if ok and a > 0.0 else 0.0
+        fit[h] = chi - g[h]
+
+
+@njit
+def hypothesis_rows(hyp, hist, hh):
+    """Fill ``hh`` (T, H, FIELDS) with each hypothesis's summed contributions per sample.
+
+    ``hyp`` (H, 4) selects the rotors of each rotor set, ``hist`` (T, 4, FIELDS) the rows.
+    """
+    for t in range(hist.shape[0]):
+        for h in range(hyp.shape[0]):
+            for f in range(FIELDS):
+                acc = 0.0
+                for i in range(4):
+                    acc += hyp[h, i] * hist[t, i, f]
+                hh[t, h, f] = acc
+
+
+@njit
+def template_value(mode, c, seg, base, lift_lag, e1, e2):
+    """Return one template entry (channel ``c``: D_p, D_q, D_r, e_x, e_y, e_z) in its window.
+
+    ``seg`` and ``base`` (FIELDS,) are the rotor set's [C, c, L, M] at the sample and at the
+    onset; ``lift_lag = T/2 (1 - e2)``, ``e1 = exp(-t/T)``, ``e2 = exp(-2t/T)`` at the time
+    ``t`` since the onset (:class:`~quad_emergency.core.detection.TemplateBank` has the forms).
+    """
+    if c < 3:
+        d_c = seg[c] - base[c]
+        if mode == MODE_INSTANT:
+            return -d_c + (seg[9 + c] - base[9 + c])
+        return -d_c + base[3 + c] * lift_lag + seg[9 + c] - base[9 + c] * e1
+    k = c - 3
+    if mode == MODE_INSTANT:
+        return -seg[6 + k]
+    return -(seg[6 + k] - base[6 + k] * e2)
+
+
+@njit
+def template_glr(modes, windows, lift_lag, e1, e2, x0, gram_inv, ramp_p, step_p, noise_var,
+                 floor_ramp, floor_step, fit_dof, fit_allowance, buf, pos, hh,
+                 g, amp, fit_ok, g_noise):
+    """Fill the template tests (modes x windows, H) of the buffer ``buf[pos:pos + B]``.
+
+    Each channel's template ``T`` (:func:`template_value`, from the hypothesis rows ``hh``
+    (n_max + 1, H, FIELDS), oldest first) gives, with the baseline (offset + trend, ``x0``
+    (B, 2), ``gram_inv = (x0' x0)^-1``) projected out, the amplitude ``a = T'P y / T'P T``
+    with variance ``sigma^2 / T'P T`` plus the floors' projected ramp and step terms; the
+    channels combine into the GLR ``g`` of a common amplitude ``A`` (``amp``), ``fit_ok``
+    (1.0 if their disagreement is within the chi^2 tail ``fit_dof[dof]`` plus
+    ``fit_allowance g``) and ``g_noise``, the data-space likelihood ratio with the sensor noise
+    alone. Row ``m * len(windows) + n`` is mode ``modes[m]``, window ``windows[n]``.
+    """
+    size = x0.shape[0]
+    n_max = hh.shape[0] - 1
+    tail = size - n_max
+    s = np.zeros((2, 6))
+    for j in range(size):
+        for c in range(6):
+            y = buf[pos + j, c]
+            s[0, c] += x0[j, 0] * y
+            s[1, c] += x0[j, 1] * y
+    py = np.zeros((n_max, 6))
+    for c in range(6):
+        b0 = gram_inv[0, 0] * s[0, c] + gram_inv[0, 1] * s[1, c]
+        b1 = gram_inv[1, 0] * s[0, c] + gram_inv[1, 1] * s[1, c]
+        for j in range(n_max):
+            py[j, c] = buf[pos + tail + j, c] - (x0[tail + j, 0] * b0 + x0[tail + j, 1] * b1)
+    n_fit = fit_dof.shape[0]
+    n_w = windows.shape[0]
+    u = np.zeros(6)
+    energy = np.zeros(6)
+    pr = np.zeros(6)
+    ps = np.zeros(6)
+    weight = np.zeros(6)
+    est = np.zeros(6)
+    for m in range(modes.shape[0]):
+        for n in range(n_w):
+            first = n_max - windows[n]              # hist row of the onset sample
+            for h in range(hh.shape[1]):
+                base = hh[first, h]
+                for c in range(6):
+                    su = 0.0
+                    q0 = 0.0
+                    q1 = 0.0
+                    tt = 0.0
+                    sr = 0.0
+                    ss = 0.0
+                    for j in range(first, n_max):
+                        v = template_value(modes[m], c, hh[j + 1, h], base, lift_lag[n, j],
+                                           e1[n, j], e2[n, j])
+                        su += v * py[j, c]
+                        q0 += x0[tail + j, 0] * v
+                        q1 += x0[tail + j, 1] * v
+                        tt += v * v
+                        sr += v * ramp_p[n, j]
+                        ss += v * step_p[n, j]
+                    u[c] = su
+                    energy[c] = tt - (q0 * (gram_inv[0, 0] * q0 + gram_inv[0, 1] * q1)
+                                      + q1 * (gram_inv[1, 0] * q0 + gram_inv[1, 1] * q1))
+                    pr[c] = sr
+                    ps[c] = ss
+                wsum = 0.0
+                wa = 0.0
+                un = 0.0
+                en = 0.0
+                active = 0
+                for c in range(6):
+                    info = energy[c] / noise_var[c]
+                    if info > 1.0:
+                        active += 1
+                    un += u[c] / noise_var[c]
+                    en += info
+                    weight[c] = 0.0
+                    est[c] = u[c]
+                    if energy[c] > TINY:
+                        safe = energy[c]
+                        weight[c] = 1.0 / (noise_var[c] / safe
+                                           + (floor_ramp[c] * pr[c] / safe) ** 2
+                                           + (floor_step[c] * ps[c] / safe) ** 2)
+                        est[c] = u[c] / safe
+                        wsum += weight[c]
+                        wa += weight[c] * est[c]
+                ok = wsum > TINY
+                a = wa / wsum if ok else 0.0
+                r = m * n_w + n
+                amp[r, h] = a
+                g[r, h] = wa * a if ok and a > 0.0 else 0.0
+                fit = 0.0
+                for c in range(6):
+                    fit += weight[c] * (est[c] - a) ** 2
+                dof = max(active - 1, 1)
+                fit_ok[r, h] = 1.0 if fit <= fit_dof[min(dof, n_fit - 1)] \
+                    + fit_allowance * g[r, h] else 0.0
+                g_noise[r, h] = un * un / en if un > 0.0 and en > TINY else 0.0
+
+
+@njit
+def level_tests(base, taps, first, trend, starts, slot, required, vals, chol, fill, buf, pos,
+                now, fit_level, fit_allowance, z, sig, g, amp, fit_ok):
+    """Fill rows ``0..`` of ``g``, ``amp``, ``fit_ok`` (rows, H) with the ready level tests.
+
+    The level rows' parameters (the slope of ``D`` [rad/s^2] and the mean of ``e`` [m/s^2]
+    over the newest samples, :func:`channel_filters` on ``buf[pos:pos + B]``) against each rotor
+    set's level signature: minus its current contributions ``now`` (H, FIELDS) ``c``, ``L``.
+    ``chol`` (levels, P, P) is each row's floored metric; a row needing more than ``fill``
+    samples is left out. ``z`` (P,) and ``sig`` (H, P) are scratch. Return the rows filled.
+    """
+    channel_filters(base, taps, first, trend, starts, buf, pos, vals)
+    n_h = now.shape[0]
+    n_p = z.shape[0]
+    sig[:, :] = 0.0
+    for h in range(n_h):
+        for k in range(3):
+            sig[h, k] = -now[h, 3 + k]
+            sig[h, 3 + k] = -now[h, 6 + k]
+    rows = 0
+    for r in range(slot.shape[0]):
+        if required[r] > fill:
+            continue
+        for p in range(n_p):
+            z[p] = vals[slot[r, p]] if slot[r, p] >= 0 else 0.0
+        glr_metric(chol[r], z, sig, g[rows], amp[rows], fit_ok[rows])
+        for h in range(n_h):
+            fit_ok[rows, h] = 1.0 if fit_ok[rows, h] <= fit_level + fit_allowance * g[rows, h] \
+                else 0.0
+        rows += 1
+    return rows
+
+
+# -- the motor model ------------------------------------------------------------------------------
+# offsets in the motor-model vector ``ms`` (float64, MS_SIZE); pending commands are the rows
+# ``head..head + count - 1`` of ``queue`` (cap, 5): the time [s] from which each holds, then
+# the limited command (4) [rad/s]
+MS_T = 0          # model time [s]; NaN: no command yet
+MS_W = 1          # predicted signed rotor speeds (4) [rad/s]
+MS_CMD = 5        # the command held now (4) [rad/s], limited
+MS_RUN = 9        # 1.0 for a rotor still turning, 0.0 for one declared lost (4)
+MS_HEAD = 13      # first pending row of ``queue``
+MS_COUNT = 14     # pending commands
+MS_SIZE = 15
+QUEUE_FULL = 2    # :func:`motor_command`: the queue needs more rows
+EPS_T = 1e-9      # [s] time tolerance
+
+
+@njit
+def motor_propagate(vp, ms, h):
+    """Advance the predicted speeds in ``ms`` by ``h`` [s] under the held command.
+
+    The exact solution of the motor ODE ``w' = (w_cmd - w) / T_m`` with the slew-rate limit
+    ``|w'| <= a_max`` (the simulator's motors, :func:`.rigid_body.motor_rate`) for a held
+    command: a ramp at the limit while ``|w_cmd - w| > a_max T_m``, then the exponential.
+    """
+    if h <= 0.0:
+        return
+    tau, a = vp[T_MOTOR], vp[ACC_MAX]
+    for i in range(4):
+        c = ms[MS_CMD + i]
+        w = ms[MS_W + i]
+        d = c - w
+        step = h
+        if abs(d) > a * tau:                    # slew-rate limited part
+            t1 = (abs(d) - a * tau) / a
+            if step <= t1:
+                ms[MS_W + i] = w + math.copysign(a * step, d)
+                continue
+            w += math.copysign(a * t1, d)
+            step -= t1
+            d = c - w
+        ms[MS_W + i] = c - d * math.exp(-step / tau)
+
+
+@njit
+def motor_advance(vp, ms, queue, t):
+    """Propagate the predicted speeds in ``ms`` to time ``t`` [s] through the pending commands.
+
+    The commands are taken off ``queue`` (the rows stay; only ``ms[MS_HEAD]`` moves).
+    """
+    head, count = int(ms[MS_HEAD]), int(ms[MS_COUNT])
+    while count > 0 and queue[head, 0] <= t + EPS_T:
+        tc = queue[head, 0]
+        motor_propagate(vp, ms, tc - ms[MS_T])
+        ms[MS_T] = tc
+        for i in range(4):
+            ms[MS_CMD + i] = queue[head, 1 + i]
+        head += 1
+        count -= 1
+    ms[MS_HEAD] = head if count else 0
+    ms[MS_COUNT] = count
+    motor_propagate(vp, ms, t - ms[MS_T])
+    ms[MS_T] = t
+
+
+@njit
+def motor_command(vp, ms, queue, t, cmd, w0, start_at_w0):
+    """Take the command ``cmd`` (4,) [rad/s] valid from ``t`` [s] into ``ms`` and ``queue``.
+
+    The command is limited like the motors limit it (:func:`.plant.limit_command`, rotors lost
+    follow none); the first one starts the model at ``w0`` (measured speeds, if
+    ``start_at_w0``) or at the command. Return 1 (taken), 0 (it came late: it holds from the
+    model time) or :data:`QUEUE_FULL` (nothing taken; give ``queue`` more rows).
+    """
+    lim = np.zeros(4)
+    limit_command(vp, cmd, ms[MS_RUN:MS_RUN + 4], lim)
+    t0 = ms[MS_T]
+    if math.isnan(t0) or t <= t0 + EPS_T:
+        for i in range(4):
+            ms[MS_CMD + i] = lim[i]
+        if not math.isnan(t0):
+            return 1 if t >= t0 - EPS_T else 0
+        ms[MS_T] = t
+        for i in range(4):
+            ms[MS_W + i] = w0[i] if start_at_w0 else lim[i]
+        return 1
+    head, count = int(ms[MS_HEAD]), int(ms[MS_COUNT])
+    if head + count >= queue.shape[0]:
+        if head == 0:
+            return QUEUE_FULL
+        for k in range(count):
+            for j in range(5):
+                queue[k, j] = queue[head + k, j]
+        head = 0
+        ms[MS_HEAD] = 0
+    queue[head + count, 0] = t
+    for i in range(4):
+        queue[head + count, 1 + i] = lim[i]
+    ms[MS_COUNT] = count + 1
+    return 1
+
+
+@njit
+def motor_kill(ms, queue, rotor):
+    """Mark ``rotor`` (0-based) lost: speed and commands 0 from now on, whatever is commanded."""
+    ms[MS_RUN + rotor] = 0.0
+    if math.isnan(ms[MS_T]):
+        return
+    ms[MS_W + rotor] = 0.0
+    ms[MS_CMD + rotor] = 0.0
+    head, count = int(ms[MS_HEAD]), int(ms[MS_COUNT])
+    for k in range(head, head + count):
+        queue[k, 1 + rotor] = 0.0
+
+
+# -- IMU health -----------------------------------------------------------------------------------
+# offsets in the health parameters ``hp`` (float64, HP_SIZE)
+HP_GYRO_RANGE = 0     # [rad/s]
+HP_ACCEL_LIMIT = 1    # [m/s^2] largest plausible |accel_b|
+HP_MARGIN = 2         # [m/s^2] specific_force_margin
+HP_IMPLAUSIBLE = 3    # implausible_samples
+HP_STUCK = 4          # stuck_samples (0: off)
+HP_EVIDENCE = 5       # noise_evidence
+HP_SIZE = 6
+# offsets in the health state ``hs`` (float64, HS_SIZE)
+HS_LAST = 0           # the previous sample: gyro (3), accel (3)
+HS_HAS_LAST = 6
+HS_REPEATS = 7        # gyro, accel: samples equal to the one before (2)
+HS_CHANGING = 9       # samples in a row that changed both vectors
+HS_NOISY = 10         # 1.0: the stream has shown its noise (stuck check armed)
+HS_BAD = 11           # implausible samples in a row
+HS_WHY = 12           # the latest sample: 0 plausible, 1 gyro at its range, 2 specific force
+HS_CODE = 13          # the latest verdict (IMU_*_CODE)
+HS_SIZE = 14
+IMU_OK, IMU_STUCK_CODE, IMU_IMPLAUSIBLE_CODE = 0, 1, 2
+
+
+@njit
+def health_check(hp, hs, gyro, accel):
+    """Take one IMU sample into the health state ``hs``; return an ``IMU_*_CODE``.
+
+    ``gyro`` [rad/s] and ``accel`` [m/s^2] (3,) (body FLU) are compared bit for bit with the
+    previous sample's (stuck), against the gyro range and the specific force the rotors can
+    make (eq. (trans_motion), implausible): :class:`~quad_emergency.core.detection.ImuHealth`.
+    """
+    if hs[HS_HAS_LAST] != 0.0:
+        same_g = gyro[0] == hs[HS_LAST] and gyro[1] == hs[HS_LAST + 1] \
+            and gyro[2] == hs[HS_LAST + 2]
+        same_a = accel[0] == hs[HS_LAST + 3] and accel[1] == hs[HS_LAST + 4] \
+            and accel[2] == hs[HS_LAST + 5]
+        hs[HS_REPEATS] = hs[HS_REPEATS] + 1.0 if same_g else 0.0
+        hs[HS_REPEATS + 1] = hs[HS_REPEATS + 1] + 1.0 if same_a else 0.0
+    for k in range(3):
+        hs[HS_LAST + k] = gyro[k]
+        hs[HS_LAST + 3 + k] = accel[k]
+    hs[HS_HAS_LAST] = 1.0
+    rep = max(hs[HS_REPEATS], hs[HS_REPEATS + 1])
+    hs[HS_CHANGING] = 0.0 if rep > 0.0 else hs[HS_CHANGING] + 1.0
+    if hs[HS_CHANGING] >= hp[HP_EVIDENCE]:
+        hs[HS_NOISY] = 1.0
+    ax, ay, az = accel[0], accel[1], accel[2]
+    norm = math.sqrt(ax * ax + ay * ay + az * az)
+    rng = hp[HP_GYRO_RANGE]
+    why = 0.0
+    if max(gyro[0], gyro[1], gyro[2]) >= rng or -min(gyro[0], gyro[1], gyro[2]) >= rng:
+        why = 1.0
+    elif norm > hp[HP_ACCEL_LIMIT] or az < -hp[HP_MARGIN]:
+        why = 2.0
+    hs[HS_WHY] = why
+    hs[HS_BAD] = hs[HS_BAD] + 1.0 if why else 0.0
+    code = IMU_OK
+    if why and hs[HS_BAD] >= hp[HP_IMPLAUSIBLE]:
+        code = IMU_IMPLAUSIBLE_CODE
+    elif hp[HP_STUCK] != 0.0 and hs[HS_NOISY] != 0.0 and rep + 1.0 >= hp[HP_STUCK]:
+        code = IMU_STUCK_CODE
+    hs[HS_CODE] = code
+    return code
+
+
+# -- the workspace: the whole detector in two arrays ----------------------------------------------
+#: float64 blocks of the workspace ``fw``, in id order (:func:`pack_workspace`)
+FLOAT_BLOCKS = ('st', 'dp', 'hp', 'hs', 'ms', 'buf', 'hist', 'contrib', 'contrib_prev', 'w',
+                'jrot', 'trend', 's_base', 's_taps', 's_vals', 'chi', 'l_base', 'l_taps',
+                'l_vals', 'l_chol', 't_lift', 't_e1', 't_e2', 't_x0', 't_gram', 't_ramp',
+                't_step', 't_noise', 't_floor_ramp', 't_floor_step', 'fit_dof', 'hyp', 'hh',
+                'z', 'sig', 'g', 'amp', 'fit_ok', 'g_iso')
+#: int64 blocks of the workspace ``iw`` (ids continue after the float blocks)
+INT_BLOCKS = ('ring', 's_first', 's_starts', 's_slot', 'required', 'l_first', 'l_starts',
+              'l_slot', 'l_required', 't_modes', 't_windows')
+(B_ST, B_DP, B_HP, B_HS, B_MS, B_BUF, B_HIST, B_CONTRIB, B_PREV, B_W, B_JROT, B_TREND,
+ B_S_BASE, B_S_TAPS, B_S_VALS, B_CHI, B_L_BASE, B_L_TAPS, B_L_VALS, B_L_CHOL, B_T_LIFT, B_T_E1,
+ B_T_E2, B_T_X0, B_T_GRAM, B_T_RAMP, B_T_STEP, B_T_NOISE, B_T_FLOOR_RAMP, B_T_FLOOR_STEP,
+ B_FIT_DOF, B_HYP, B_HH, B_Z, B_SIG, B_G, B_AMP, B_FIT_OK, B_G_ISO) = range(len(FLOAT_BLOCKS))
+_N_FLOAT = len(FLOAT_BLOCKS)
+(I_RING, I_S_FIRST, I_S_STARTS, I_S_SLOT, I_REQUIRED, I_L_FIRST, I_L_STARTS, I_L_SLOT,
+ I_L_REQUIRED, I_T_MODES, I_T_WINDOWS) = range(_N_FLOAT, _N_FLOAT + len(INT_BLOCKS))
+_HEADER = 4 * (len(FLOAT_BLOCKS) + len(INT_BLOCKS))    # (offset, 3 dims) per block
+
+
+def pack_workspace(blocks):
+    """Return (fw, iw, views): every block of ``blocks`` (name -> array) in two arrays.
+
+    ``fw`` (float64) holds :data:`FLOAT_BLOCKS`, ``iw`` (int64) a header (each block's offset
+    and up to three dimensions) and :data:`INT_BLOCKS`; ``views`` maps each name to a numpy
+    view of its block, through which Python reads and writes what the kernels use.
+    """
+    sizes = [np.asarray(blocks[n]).size for n in FLOAT_BLOCKS]
+    isizes = [np.asarray(blocks[n]).size for n in INT_BLOCKS]
+    fw = np.zeros(sum(sizes))
+    iw = np.zeros(_HEADER + sum(isizes), dtype=np.int64)
+    views = {}
+    offsets = (np.cumsum([0] + sizes[:-1]).tolist()
+               + (_HEADER + np.cumsum([0] + isizes[:-1])).tolist())
+    for k, name in enumerate(FLOAT_BLOCKS + INT_BLOCKS):
+        arr = np.asarray(blocks[name])
+        shape = arr.shape + (1,) * (3 - arr.ndim)
+        iw[4 * k] = offsets[k]
+        iw[4 * k + 1:4 * k + 4] = shape
+        store = fw if k < len(FLOAT_BLOCKS) else iw
+        view = store[offsets[k]:offsets[k] + arr.size].reshape(arr.shape)
+        view[...] = arr
+        views[name] = view
+    return fw, iw, views
+
+
+@njit
+def block1(a, iw, k):
+    """Return block ``k`` of the workspace array ``a`` (``fw`` or ``iw``) as a vector."""
+    o = iw[4 * k]
+    return a[o:o + iw[4 * k + 1] * iw[4 * k + 2] * iw[4 * k + 3]]
+
+
+@njit
+def block2(a, iw, k):
+    """Return block ``k`` of ``a`` as a matrix."""
+    o = iw[4 * k]
+    n0, n1 = iw[4 * k + 1], iw[4 * k + 2]
+    return a[o:o + n0 * n1].reshape((n0, n1))
+
+
+@njit
+def block3(a, iw, k):
+    """Return block ``k`` of ``a`` as a 3-d array."""
+    o = iw[4 * k]
+    n0, n1, n2 = iw[4 * k + 1], iw[4 * k + 2], iw[4 * k + 3]
+    return a[o:o + n0 * n1 * n2].reshape((n0, n1, n2))
+
+
+# codes returned by :func:`imu_step` (bits): what Python must do with the sample
+STEP_REJECT = 1       # bad input (NaN/inf, not newer than the last): nothing was taken
+STEP_IMU_FAULT = 2    # the health check distrusts the stream (``hs``, HS_WHY say why)
+STEP_DROPOUT = 4      # a dropout ended: Python takes the gap reference, then imu_resume
+STEP_TRUSTED = 8      # a warm-up of trusted samples since an IMU fault: clear it
+STEP_EVALUATE = 16    # Python runs the tests (an across-dropout test is open, or ``record``)
+STEP_CANDIDATE = 32   # a test is plausible: the decision logic reads ``g``, ``amp``, ...
+STEP_RUN_BANK = 64    # with STEP_EVALUATE: the screen did not clear the sample
+
+
+@njit
+def screen_ws(fw, iw, fill):
+    """Return the screen's largest chi^2 over the rows ready at ``fill`` (:func:`screen`)."""
+    ring = block1(iw, iw, I_RING)
+    return screen(block2(fw, iw, B_S_BASE), block2(fw, iw, B_S_TAPS), block1(iw, iw, I_S_FIRST),
+                  block1(fw, iw, B_TREND), block1(iw, iw, I_S_STARTS),
+                  block2(iw, iw, I_S_SLOT), block1(iw, iw, I_REQUIRED), block2(fw, iw, B_BUF),
+                  ring[RING_POS], fill, block1(fw, iw, B_S_VALS), block1(fw, iw, B_CHI))
+
+
+@njit
+def bank_tests(fw, iw):
+    """Fill ``g``, ``amp``, ``fit_ok``, ``g_iso`` (rows, H) with the tests of the open sets.
+
+    Rows: the ready level rows (:func:`level_tests`), then, once the buffer is full, the
+    template rows (:func:`template_glr`; their ``g_iso`` is ``g_noise``). The open rotor sets
+    are the first ``st[ST_NACT]`` rows of the ``hyp`` block. Return the rows filled.
+    """
+    st, dp = block1(fw, iw, B_ST), block1(fw, iw, B_DP)
+    ring = block1(iw, iw, I_RING)
+    n_h = int(st[ST_NACT])
+    pos, hpos, fill = ring[RING_POS], ring[RING_HPOS], ring[RING_FILL]
+    buf = block2(fw, iw, B_BUF)
+    hist = block3(fw, iw, B_HIST)
+    size, n = buf.shape[0] // 2, hist.shape[0] // 2
+    full = fill >= size
+    hyp = block2(fw, iw, B_HYP)[:n_h]
+    hh = block3(fw, iw, B_HH)[:, :n_h]
+    lo = 0 if full else n - 1                   # the level rows need only the newest sample
+    hypothesis_rows(hyp, hist[hpos + lo:hpos + n], hh[lo:])
+    g, amp = block2(fw, iw, B_G)[:, :n_h], block2(fw, iw, B_AMP)[:, :n_h]
+    fit_ok, g_iso = block2(fw, iw, B_FIT_OK)[:, :n_h], block2(fw, iw, B_G_ISO)[:, :n_h]
+    rows = level_tests(block2(fw, iw, B_L_BASE), block2(fw, iw, B_L_TAPS),
+                       block1(iw, iw, I_L_FIRST), block1(fw, iw, B_TREND),
+                       block1(iw, iw, I_L_STARTS), block2(iw, iw, I_L_SLOT),
+                       block1(iw, iw, I_L_REQUIRED), block1(fw, iw, B_L_VALS),
+                       block3(fw, iw, B_L_CHOL), fill, buf, pos, hh[n - 1], dp[DP_FIT_LEVEL],
+                       dp[DP_FIT_ALLOW], block1(fw, iw, B_Z), block2(fw, iw, B_SIG)[:n_h],
+                       g, amp, fit_ok)
+    g_iso[:rows] = g[:rows]
+    if not full:
+        return rows
+    modes = block1(iw, iw, I_T_MODES)
+    n_t = modes.shape[0] * block1(iw, iw, I_T_WINDOWS).shape[0]
+    template_glr(modes, block1(iw, iw, I_T_WINDOWS), block2(fw, iw, B_T_LIFT),
+                 block2(fw, iw, B_T_E1), block2(fw, iw, B_T_E2), block2(fw, iw, B_T_X0),
+                 block2(fw, iw, B_T_GRAM), block2(fw, iw, B_T_RAMP), block2(fw, iw, B_T_STEP),
+                 block1(fw, iw, B_T_NOISE), block1(fw, iw, B_T_FLOOR_RAMP),
+                 block1(fw, iw, B_T_FLOOR_STEP), block1(fw, iw, B_FIT_DOF), dp[DP_FIT_ALLOW],
+                 buf, pos, hh, g[rows:rows + n_t], amp[rows:rows + n_t],
+                 fit_ok[rows:rows + n_t], g_iso[rows:rows + n_t])
+    return rows + n_t
+
+
+@njit
+def _evaluate(fw, iw, armed):
+    """Run the screen and the tests of one sample; return 0 or STEP_* bits for Python.
+
+    :meth:`~quad_emergency.core.detection.RotorFailureDetector._evaluate` up to the decision
+    logic: after a decision with telemetry and no ESC flag only the screen runs (a statistic
+    at the threshold counts as a monitor refusal); a sample the screen clears (below half the
+    threshold) is not tested; otherwise the bank runs and a plausible test (``A`` in range,
+    the fit passes, ``g`` at the threshold) makes the sample a candidate. With an
+    across-dropout test open or ``record``, Python runs the tests (STEP_EVALUATE, with
+    STEP_RUN_BANK unless the screen cleared the sample).
+    """
+    st, dp = block1(fw, iw, B_ST), block1(fw, iw, B_DP)
+    ring = block1(iw, iw, I_RING)
+    size = block2(fw, iw, B_BUF).shape[0] // 2
+    floor = st[ST_FLOOR]
+    gap = st[ST_GAP] != 0.0
+    if st[ST_SCREEN_ONLY] != 0.0:
+        if armed:
+            top = screen_ws(fw, iw, size)
+            st[ST_MAX] = top
+            if top >= floor:
+                st[ST_MON_REF] += 1.0
+        return 0
+    run_bank = armed
+    if run_bank and dp[DP_SCREEN] != 0.0:
+        top = screen_ws(fw, iw, ring[RING_FILL])
+        if top < 0.5 * floor:                   # nothing near a decision: skip the tests
+            st[ST_MAX] = top
+            st[ST_PEAK] = max(st[ST_PEAK], top)
+            run_bank = False
+            if not gap:
+                return 0
+    if gap or st[ST_PY_EVAL] != 0.0:
+        return STEP_EVALUATE | (STEP_RUN_BANK if run_bank else 0)
+    rows = bank_tests(fw, iw)
+    st[ST_ROWS] = rows
+    if rows == 0:
+        return 0
+    n_h = int(st[ST_NACT])
+    g, amp = block2(fw, iw, B_G), block2(fw, iw, B_AMP)
+    fit_ok = block2(fw, iw, B_FIT_OK)
+    top = g[0, 0]
+    plausible = False
+    for r in range(rows):
+        for h in range(n_h):
+            top = max(top, g[r, h])
+            plausible = plausible or (amp[r, h] >= dp[DP_MIN_LOSS] and amp[r, h] <= dp[
+                DP_MAX_LOSS] and fit_ok[r, h] != 0.0 and g[r, h] >= floor)
+    st[ST_MAX] = top
+    st[ST_PEAK] = max(st[ST_PEAK], top)
+    return STEP_CANDIDATE if plausible else 0
+
+
+@njit
+def imu_step(vp, fw, iw, queue, t, gyro, accel):
+    """Take one IMU sample at ``t`` [s] (``gyro`` [rad/s], ``accel`` [m/s^2], body FLU).
+
+    The input checks, the IMU health (:func:`health_check`), the motor model
+    (:func:`motor_advance` through the commands in ``queue``), the residuals
+    (:func:`residual_step`), the screen and the tests (:func:`bank_tests`), all on the
+    workspace ``fw``, ``iw`` (:func:`pack_workspace`). Return 0 when Python has nothing to do,
+    else ``STEP_*`` bits: STEP_REJECT (nothing taken), STEP_IMU_FAULT, STEP_DROPOUT (call
+    :func:`imu_resume` after the gap reference) or those of :func:`imu_resume`.
+    """
+    st, dp = block1(fw, iw, B_ST), block1(fw, iw, B_DP)
+    for k in range(3):
+        if not (math.isfinite(gyro[k]) and math.isfinite(accel[k])):
+            return STEP_REJECT
+    if not math.isfinite(t) or (not math.isnan(st[ST_T_IMU]) and t <= st[ST_T_IMU] + EPS_T):
+        return STEP_REJECT
+    st[ST_SAMPLES] += 1.0
+    st[ST_T_IMU] = t
+    hs = block1(fw, iw, B_HS)
+    if health_check(block1(fw, iw, B_HP), hs, gyro, accel) != IMU_OK:
+        return STEP_IMU_FAULT
+    if hs[HS_WHY] != 0.0:                       # one implausible sample: treated as lost
+        return 0
+    ms = block1(fw, iw, B_MS)
+    if math.isnan(ms[MS_T]):                    # no command yet: nothing to predict
+        st[ST_PREV] = np.nan
+        return 0
+    w = block2(fw, iw, B_W)
+    for i in range(4):
+        w[0, i] = ms[MS_W + i]
+    motor_advance(vp, ms, queue, t)
+    for i in range(4):
+        w[1, i] = ms[MS_W + i]
+    prev = st[ST_PREV]
+    if math.isnan(prev):
+        st[ST_GAP] = 0.0
+    elif (t - prev) / dp[DP_PERIOD] > dp[DP_MAX_GAP]:
+        return STEP_DROPOUT
+    return imu_resume(vp, fw, iw, t, gyro, accel)
+
+
+@njit
+def imu_resume(vp, fw, iw, t, gyro, accel):
+    """Take the sample into the residuals and run the tests (after :func:`imu_step`).
+
+    Return 0 or the bits STEP_TRUSTED, STEP_EVALUATE (and STEP_RUN_BANK), STEP_CANDIDATE.
+    """
+    st, dp = block1(fw, iw, B_ST), block1(fw, iw, B_DP)
+    prev = st[ST_PREV]
+    periods = (t - prev) / dp[DP_PERIOD] if not math.isnan(prev) else np.inf
+    restart = math.isnan(prev) or periods > dp[DP_MAX_GAP]
+    if restart:                                 # re-arm after the warm-up (start, dropout)
+        armed_at = st[ST_ARMED_AT] if not math.isnan(st[ST_ARMED_AT]) else t
+        st[ST_ARMED_AT] = max(armed_at, t + dp[DP_WARMUP])
+        st[ST_MAX] = 0.0
+    w = block2(fw, iw, B_W)
+    st[ST_FILLED] += residual_step(
+        vp, block2(fw, iw, B_JROT), dp[DP_MASS], gyro, accel, w[1], w[0],
+        0.0 if restart else t - prev, 0 if restart else int(np.rint(periods)) - 1, restart,
+        dp[DP_DRAG:DP_DRAG + 3], st, block2(fw, iw, B_CONTRIB), block2(fw, iw, B_PREV),
+        block2(fw, iw, B_BUF), block3(fw, iw, B_HIST), block1(iw, iw, I_RING))
+    st[ST_PREV] = t
+    code = 0
+    armed = not math.isnan(st[ST_ARMED_AT]) and t >= st[ST_ARMED_AT] - EPS_T
+    if st[ST_IMU_FAULT] != 0.0 and armed:      # a warm-up of trusted samples since the fault
+        st[ST_IMU_FAULT] = 0.0
+        code |= STEP_TRUSTED
+    # a sample repeating the last one of a noisy stream may be the start of a freeze
+    hs = block1(fw, iw, B_HS)
+    held = hs[HS_NOISY] != 0.0 and max(hs[HS_REPEATS], hs[HS_REPEATS + 1]) > 0.0
+    if st[ST_NACT] > 0.0 and not held and (armed or st[ST_GAP] != 0.0):
+        code |= _evaluate(fw, iw, armed)
+    return code
