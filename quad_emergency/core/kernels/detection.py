@@ -222,17 +222,9 @@ def residual_step(vp, jrot, mass, gyro, accel, w, w_old, dt, extra, restart, dra
         for i in range(4):                      # C = integral of c (trapezoid)
             for k in range(3):
                 contrib[i, k] = prev[i, k] + 0.5 * (prev[i, 3 + k] + contrib[i, 3 + k]) * dt
-        dm, em, rows = np.zeros(3), np.zeros(3), np.zeros((4, FIELDS))
-        for m in range(1, extra + 1):           # lost samples inside the interval
-            frac = m / (extra + 1.0)
-            for k in range(3):
-                dm[k] = st[ST_D + k] + frac * (d[k] - st[ST_D + k])
-                em[k] = st[ST_E + k] + frac * (e[k] - st[ST_E + k])
-            for i in range(4):
-                for f in range(FIELDS):
-                    rows[i, f] = prev[i, f] + frac * (contrib[i, f] - prev[i, f])
-            push(buf, hist, ring, dm, em, rows)
-            filled += 1
+        if extra > 0:
+            _interpolate(st, d, e, contrib, prev, extra, buf, hist, ring)
+            filled = extra
         track_airspeed(st, dt, gyro[2], e[0], e[1], min(1.0, dt / drag[0]), drag[1], drag[2])
     push(buf, hist, ring, d, e, contrib)
     for k in range(3):
@@ -244,6 +236,21 @@ def residual_step(vp, jrot, mass, gyro, accel, w, w_old, dt, extra, restart, dra
         for f in range(FIELDS):
             prev[i, f] = contrib[i, f]
     return filled
+
+
+@njit
+def _interpolate(st, d, e, contrib, prev, extra, buf, hist, ring):
+    """Push ``extra`` samples lost inside the interval, linear between the last and now."""
+    dm, em, rows = np.zeros(3), np.zeros(3), np.zeros((4, FIELDS))
+    for m in range(1, extra + 1):
+        frac = m / (extra + 1.0)
+        for k in range(3):
+            dm[k] = st[ST_D + k] + frac * (d[k] - st[ST_D + k])
+            em[k] = st[ST_E + k] + frac * (e[k] - st[ST_E + k])
+        for i in range(4):
+            for f in range(FIELDS):
+                rows[i, f] = prev[i, f] + frac * (contrib[i, f] - prev[i, f])
+        push(buf, hist, ring, dm, em, rows)
 
 
 @njit
