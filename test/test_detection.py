@@ -176,6 +176,27 @@ def test_motor_model_matches_the_simulator(vehicle):
     assert worst < 1e-3
 
 
+def test_motor_model_queues_commands_ahead_of_the_imu(vehicle):
+    """Commands stamped ahead (an IMU dropout) queue up, beyond the initial queue rows."""
+    hover = np.array(nominal_hover_speeds(vehicle))
+    rng = np.random.default_rng(3)
+    cmds = [(0.002 * k, hover * rng.uniform(0.3, 1.8, 4)) for k in range(60)]
+    queued, stepped = _MotorModel(vehicle), _MotorModel(vehicle)
+    for t, cmd in cmds:
+        queued.command(t, cmd)
+    assert queued.queue.shape[0] >= len(cmds) - 1
+    for t, cmd in cmds:
+        if stepped.t is not None:
+            stepped.advance(t)
+        stepped.command(t, cmd)
+    assert queued.speeds_at(0.2) == stepped.speeds_at(0.2)     # no side effect
+    queued.advance(0.2)
+    stepped.advance(0.2)
+    assert queued.w == stepped.w
+    queued.kill((2,))
+    assert queued.w[1] == 0.0 and queued.dead == (2,)
+
+
 # -- isolation and latency ------------------------------------------------------------------------
 @pytest.mark.parametrize('rotor', [1, 2, 3, 4])
 def test_each_rotor_is_isolated_in_hover_within_the_latency_goal(vehicle, controller_config,

@@ -1126,8 +1126,8 @@ class RotorFailureDetector:
     @property
     def armed(self):
         """Return True when the tests run (commands known, warm-up after start/gap over)."""
-        return (self._armed_at is not None and self._t_imu is not None
-                and self._t_imu >= self._armed_at - _EPS_T)
+        st = self._st
+        return bool(st[_k.ST_T_IMU] >= st[_k.ST_ARMED_AT] - _EPS_T)     # False if NaN
 
     @property
     def residual(self):

@@ -4,10 +4,20 @@ The residuals of :class:`~quad_emergency.core.detection.RotorFailureDetector` pe
 (body FLU): each rotor's predicted contribution, from eqs. (prop_f), (prop_tau) and the
 reaction moment (:func:`.rotor.wrench`) and its gyroscopic term in eq. (rot_motion); the
 integrated angular residual ``D`` and the specific-force residual ``e`` of eq. (trans_motion);
-the ring buffers the tests read; the de-rotated drag filter of the post-latch monitor; and the
-fixed-shape screen (one FIR filter per channel and parameter). The detector's state lives in
-float64 arrays (offsets ``ST_*`` of the vector ``st``, ``RING_*`` of the int64 vector
-``ring``) so that a compiled loop can call these kernels sample after sample.
+the ring buffers the tests read; the de-rotated drag filter of the post-latch monitor; the
+fixed-shape screen (one FIR filter per channel and parameter); the template and level tests
+(GLR of a common loss amplitude); the motor model that predicts the rotor speeds from the
+commands; and the IMU health checks.
+
+The whole detector lives in two arrays, ``fw`` (float64) and ``iw`` (int64), built by
+:func:`pack_workspace` from named blocks (``B_*``, ``I_*``; the state vector ``st`` with its
+``ST_*`` offsets, the ring buffers, the filters, the metrics, the template arrays, the test
+outputs), plus the pending-command queue of the motor model. :func:`imu_step` takes one IMU
+sample with no Python object and returns a code (``STEP_*`` bits) that says whether Python
+must look: a rejected sample, an IMU fault, a dropout (:func:`imu_resume` finishes the sample
+after Python took the across-dropout reference), a decision candidate or a sample whose tests
+Python runs itself. A compiled loop can call it sample after sample and return to Python only
+on those codes.
 """
 
 import math
