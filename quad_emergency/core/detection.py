@@ -1022,7 +1022,6 @@ class RotorFailureDetector:
         st = self._st
         st[[_k.ST_T_IMU, _k.ST_PREV, _k.ST_ARMED_AT]] = math.nan
         st[_k.ST_PY_EVAL] = self._record
-        self._sig_cache = None
         self._esc_count = [0, 0, 0, 0]
         self._esc_since = None
         self._esc_flag = ()
