@@ -481,8 +481,10 @@ class ShapeBank:
         ``fill`` samples counts as 0.
         """
         f = self._white_fir
-        return _k.screen(f.base, f.taps, f.first, f.trend, f.starts, f.slot, self.required,
-                         buf, pos, fill, f.values, self._chi)
+        sums = np.zeros(12)
+        _k.baseline_sums(f.trend, buf, pos, sums)
+        return _k.screen(f.base, f.group_taps, f.group_first, f.group_slot, f.slot,
+                         self.required, sums, buf, pos, fill, f.values, self._chi)
 
     def signatures(self, lift_ang, mom_ang, lin):
         """Return the signatures (rows, H, n_params) in each row's parameter layout.
@@ -524,12 +526,13 @@ class ShapeBank:
 
 
 class _FilterSet:
-    """The non-zero FIR filters of a bank, grouped by channel, as baseline + window taps.
+    """The non-zero FIR filters of a bank as baseline + window taps, in lane groups.
 
     Every filter of a row is an offset and a trend over the whole buffer (the baseline the
     estimator projects out) plus taps on the row's window (the newest ``N`` samples, where the
     fault shapes are non-zero): evaluated so, a filter costs ``N`` taps instead of ``B``
-    (:func:`.kernels.detection.channel_filters`).
+    (:func:`.kernels.detection.channel_filters`). The filters of a row share the window, so
+    up to six of them (one per channel) run side by side, one lane each.
 
     Parameters
     ----------
@@ -549,18 +552,33 @@ class _FilterSet:
         self.trend = (np.arange(size) - 0.5 * (size - 1)) / size
         x0 = np.column_stack([np.ones(size), self.trend])
         n = windows[self.index // n_params]
-        self.first = (size - n).astype(np.int64)
+        first = (size - n).astype(np.int64)
         self.base = np.zeros((len(order), 2))
-        self.taps = np.zeros((len(order), int(n.max())))
+        taps = np.zeros((len(order), int(n.max())))
         for k, i in enumerate(self.index):
-            f, head = filters[i], self.first[k]
+            f, head = filters[i], first[k]
             if head:
                 self.base[k] = np.linalg.lstsq(x0[:head], f[:head], rcond=None)[0]
             rest = f - x0 @ self.base[k]
             if np.max(np.abs(rest[:head]), initial=0.0) > 1e-9 * np.max(np.abs(f)):
                 raise ValueError('a filter is not baseline + window taps')
-            self.taps[k, :size - head] = rest[head:]
-        self.starts = np.searchsorted([c for c, _ in order], np.arange(7)).astype(np.int64)
+            taps[k, :size - head] = rest[head:]
+        # lane groups: filters of one row, at most one per channel (lane c reads channel c),
+        # evaluated side by side; ``group_slot`` names each lane's filter (-1: none)
+        lanes = {}
+        for k, i in enumerate(self.index):
+            row, c, j = int(i // n_params), int(channel[i]), 0
+            while lanes.get((row, j), [-1] * 6)[c] >= 0:
+                j += 1
+            lanes.setdefault((row, j), [-1] * 6)[c] = k
+        keys = list(lanes)
+        self.group_slot = np.array([lanes[key] for key in keys], dtype=np.int64)
+        self.group_first = np.array([size - windows[row] for row, _ in keys], dtype=np.int64)
+        self.group_taps = np.zeros((len(keys), taps.shape[1], 6))
+        for g, key in enumerate(keys):
+            for c, k in enumerate(lanes[key]):
+                if k >= 0:
+                    self.group_taps[g, :, c] = taps[k]
         slot = -np.ones(len(windows) * n_params, dtype=np.int64)
         slot[self.index] = np.arange(len(order))
         self.slot = slot.reshape(len(windows), n_params)
@@ -569,8 +587,8 @@ class _FilterSet:
 
     def apply(self, buf, pos=0):
         """Return every filter's output on ``buf[pos:pos + size]`` as (rows, n_params)."""
-        _k.channel_filters(self.base, self.taps, self.first, self.trend, self.starts, buf, pos,
-                           self.values)
+        _k.channel_filters(self.base, self.group_taps, self.group_first, self.group_slot,
+                           self.trend, buf, pos, self.values)
         out = np.zeros(self.shape[0] * self.shape[1])
         out[self.index] = self.values
         return out.reshape(self.shape)
@@ -999,15 +1017,17 @@ class RotorFailureDetector:
             hist=np.zeros((2 * n, 4, TemplateBank.FIELDS)),
             contrib=np.zeros((4, TemplateBank.FIELDS)),
             contrib_prev=np.zeros((4, TemplateBank.FIELDS)), w=np.zeros((2, 4)),
-            jrot=self._jrot, trend=sf.trend, s_base=sf.base, s_taps=sf.taps, s_vals=sf.values,
-            chi=np.zeros(bank.n_rows), l_base=lf.base, l_taps=lf.taps, l_vals=lf.values,
+            jrot=self._jrot, trend=sf.trend, s_base=sf.base, s_taps=sf.group_taps,
+            s_vals=sf.values, chi=np.zeros(bank.n_rows), l_base=lf.base, l_taps=lf.group_taps,
+            l_vals=lf.values,
             l_chol=bank.level_chol, fit_dof=self._fit_dof, hyp=self._hmat,
             hh=np.zeros((n, n_h, TemplateBank.FIELDS)), z=np.zeros(bank.n_params),
             sig=np.zeros((n_h, bank.n_params)), g=np.zeros((n_rows, n_h)),
             amp=np.zeros((n_rows, n_h)), fit_ok=np.zeros((n_rows, n_h)),
             g_iso=np.zeros((n_rows, n_h)), ring=np.zeros(_k.RING_SIZE, dtype=np.int64),
-            s_first=sf.first, s_starts=sf.starts, s_slot=sf.slot,
-            required=bank.required.astype(np.int64), l_first=lf.first, l_starts=lf.starts,
+            s_first=sf.group_first, s_lanes=sf.group_slot, s_slot=sf.slot,
+            required=bank.required.astype(np.int64), l_first=lf.group_first,
+            l_lanes=lf.group_slot,
             l_slot=lf.slot, l_required=bank.level_required.astype(np.int64),
             **tb.kernel_blocks())
         return blocks

@@ -57,7 +57,8 @@ ST_SCREEN_ONLY = 29  # 1.0: after a decision with telemetry and no ESC flag: scr
 ST_NACT = 30      # rotor sets still tested (the first rows of the ``hyp`` block)
 ST_PY_EVAL = 31   # 1.0: Python runs every evaluation (``record``)
 ST_ROWS = 32      # rows of ``g``, ``amp``, ``fit_ok``, ``g_iso`` the last tests filled
-ST_SIZE = 33
+ST_SUMS = 33      # the residual buffer's baseline sums (12, :func:`baseline_sums`)
+ST_SIZE = 45
 # offsets in the detector parameters ``dp`` (float64, DP_SIZE)
 DP_MASS = 0       # [kg]
 DP_DRAG = 1       # the airspeed filter's time constant [s] and K_D / m in x, y [1/s] (3)
@@ -264,13 +265,25 @@ def _interpolate(st, d, e, contrib, prev, extra, buf, hist, ring):
 
 
 @njit
-def channel_filters(base, taps, first, trend, starts, buf, pos, out):
+def channel_filters(base, taps, first, lanes, trend, buf, pos, out):
     """Fill ``out`` (F,) with FIR filters over the buffer ``buf[pos:pos + B]`` (6 channels).
 
-    Filter ``i`` is a baseline ``base[i, 0] + base[i, 1] trend_j`` over the whole buffer
-    (``trend`` (B,)) plus the taps ``taps[i, :B - first[i]]`` on the samples
-    ``first[i]..B-1`` (its fault window); the filters of channel ``c`` are
-    ``starts[c]:starts[c + 1]``: ``out[i] = sum_j filter_i[j] buf[pos + j, c]``.
+    Filter ``k`` on channel ``c`` is a baseline ``base[k, 0] + base[k, 1] trend_j`` over the
+    whole buffer (``trend`` (B,)) plus taps on its row's window: the filters are in lane
+    groups ``g`` (``lanes`` (G, 6): the filter of lane ``c``, which reads channel ``c``, or
+    -1) with the taps ``taps[g, :B - first[g], c]`` on the samples ``first[g]..B-1``:
+    ``out[k] = sum_j filter_k[j] buf[pos + j, c]``.
+    """
+    sums = np.zeros(12)
+    baseline_sums(trend, buf, pos, sums)
+    window_filters(base, taps, first, lanes, sums, buf, pos, out)
+
+
+@njit
+def baseline_sums(trend, buf, pos, sums):
+    """Fill ``sums`` (12,) with each channel's ``sum_j y_j`` (6), then ``sum_j trend_j y_j``.
+
+    ``y_j = buf[pos + j, c]`` over the buffer (B samples, ``trend`` (B,)).
     """
     size = trend.shape[0]
     for c in range(6):
@@ -280,12 +293,51 @@ def channel_filters(base, taps, first, trend, starts, buf, pos, out):
             y = buf[pos + j, c]
             s0 += y
             s1 += trend[j] * y
-        for i in range(starts[c], starts[c + 1]):
-            acc = 0.0
-            f = first[i]
-            for j in range(f, size):
-                acc += taps[i, j - f] * buf[pos + j, c]
-            out[i] = base[i, 0] * s0 + base[i, 1] * s1 + acc
+        sums[c] = s0
+        sums[6 + c] = s1
+
+
+@njit
+def slide_sums(trend, sums, old, new):
+    """Move :func:`baseline_sums` one sample on: ``old`` (6,) left the buffer, ``new`` came.
+
+    With ``y'_j = y_{j+1}`` and ``trend_{j-1} = trend_j - 1/B``:
+    ``s1' = s1 - trend_0 old + trend_B new - s0' / B``, ``s0' = s0 - old + new``.
+    """
+    size = trend.shape[0]
+    step = trend[1] - trend[0]
+    last = trend[size - 1] + step               # trend_B, one past the newest
+    for c in range(6):
+        s0 = sums[c] - old[c] + new[c]
+        sums[6 + c] = sums[6 + c] - trend[0] * old[c] + last * new[c] - step * s0
+        sums[c] = s0
+
+
+@njit
+def window_filters(base, taps, first, lanes, sums, buf, pos, out):
+    """Fill ``out`` with :func:`channel_filters` given the buffer's baseline ``sums``.
+
+    A group's six lanes are summed side by side (independent sums, each in sample order).
+    """
+    size = buf.shape[0] // 2
+    acc = np.empty(6)
+    for g in range(first.shape[0]):
+        f = first[g]
+        a0 = a1 = a2 = a3 = a4 = a5 = 0.0
+        for j in range(f, size):
+            t = taps[g, j - f]
+            y = buf[pos + j]
+            a0 += t[0] * y[0]
+            a1 += t[1] * y[1]
+            a2 += t[2] * y[2]
+            a3 += t[3] * y[3]
+            a4 += t[4] * y[4]
+            a5 += t[5] * y[5]
+        acc[0], acc[1], acc[2], acc[3], acc[4], acc[5] = a0, a1, a2, a3, a4, a5
+        for c in range(6):
+            k = lanes[g, c]
+            if k >= 0:
+                out[k] = base[k, 0] * sums[c] + base[k, 1] * sums[6 + c] + acc[c]
 
 
 @njit
@@ -301,13 +353,14 @@ def row_norms(vals, slot, out):
 
 
 @njit
-def screen(base, taps, first, trend, starts, slot, required, buf, pos, fill, vals, chi):
+def screen(base, taps, first, lanes, slot, required, sums, buf, pos, fill, vals, chi):
     """Return the largest fixed-shape chi^2 of the rows ready at ``fill`` samples.
 
-    ``chi`` (rows,) is filled with ``|w|^2`` of each row (:func:`channel_filters` with the
-    whitened filters, :func:`row_norms`), 0 for a row needing more than ``fill`` samples.
+    ``chi`` (rows,) is filled with ``|w|^2`` of each row (:func:`window_filters` with the
+    whitened filters and the buffer's baseline ``sums``, :func:`row_norms`), 0 for a row
+    needing more than ``fill`` samples.
     """
-    channel_filters(base, taps, first, trend, starts, buf, pos, vals)
+    window_filters(base, taps, first, lanes, sums, buf, pos, vals)
     row_norms(vals, slot, chi)
     top = 0.0
     for r in range(chi.shape[0]):
@@ -492,7 +545,7 @@ def template_glr(modes, windows, lift_lag, e1, e2, x0, gram_inv, ramp_p, step_p,
 
 
 @njit
-def level_tests(base, taps, first, trend, starts, slot, required, vals, chol, fill, buf, pos,
+def level_tests(base, taps, first, lanes, trend, slot, required, vals, chol, fill, buf, pos,
                 now, fit_level, fit_allowance, z, sig, g, amp, fit_ok):
     """Fill rows ``0..`` of ``g``, ``amp``, ``fit_ok`` (rows, H) with the ready level tests.
 
@@ -502,7 +555,7 @@ def level_tests(base, taps, first, trend, starts, slot, required, vals, chol, fi
     ``chol`` (levels, P, P) is each row's floored metric; a row needing more than ``fill``
     samples is left out. ``z`` (P,) and ``sig`` (H, P) are scratch. Return the rows filled.
     """
-    channel_filters(base, taps, first, trend, starts, buf, pos, vals)
+    channel_filters(base, taps, first, lanes, trend, buf, pos, vals)
     n_h = now.shape[0]
     n_p = z.shape[0]
     sig[:, :] = 0.0
@@ -709,14 +762,14 @@ FLOAT_BLOCKS = ('st', 'dp', 'hp', 'hs', 'ms', 'buf', 'hist', 'contrib', 'contrib
                 't_step', 't_noise', 't_floor_ramp', 't_floor_step', 'fit_dof', 'hyp', 'hh',
                 'z', 'sig', 'g', 'amp', 'fit_ok', 'g_iso')
 #: int64 blocks of the workspace ``iw`` (ids continue after the float blocks)
-INT_BLOCKS = ('ring', 's_first', 's_starts', 's_slot', 'required', 'l_first', 'l_starts',
+INT_BLOCKS = ('ring', 's_first', 's_lanes', 's_slot', 'required', 'l_first', 'l_lanes',
               'l_slot', 'l_required', 't_modes', 't_windows')
 (B_ST, B_DP, B_HP, B_HS, B_MS, B_BUF, B_HIST, B_CONTRIB, B_PREV, B_W, B_JROT, B_TREND,
  B_S_BASE, B_S_TAPS, B_S_VALS, B_CHI, B_L_BASE, B_L_TAPS, B_L_VALS, B_L_CHOL, B_T_LIFT, B_T_E1,
  B_T_E2, B_T_X0, B_T_GRAM, B_T_RAMP, B_T_STEP, B_T_NOISE, B_T_FLOOR_RAMP, B_T_FLOOR_STEP,
  B_FIT_DOF, B_HYP, B_HH, B_Z, B_SIG, B_G, B_AMP, B_FIT_OK, B_G_ISO) = range(len(FLOAT_BLOCKS))
 _N_FLOAT = len(FLOAT_BLOCKS)
-(I_RING, I_S_FIRST, I_S_STARTS, I_S_SLOT, I_REQUIRED, I_L_FIRST, I_L_STARTS, I_L_SLOT,
+(I_RING, I_S_FIRST, I_S_LANES, I_S_SLOT, I_REQUIRED, I_L_FIRST, I_L_LANES, I_L_SLOT,
  I_L_REQUIRED, I_T_MODES, I_T_WINDOWS) = range(_N_FLOAT, _N_FLOAT + len(INT_BLOCKS))
 _HEADER = 4 * (len(FLOAT_BLOCKS) + len(INT_BLOCKS))    # (offset, 3 dims) per block
 
@@ -784,9 +837,10 @@ STEP_RUN_BANK = 64    # with STEP_EVALUATE: the screen did not clear the sample
 def screen_ws(fw, iw, fill):
     """Return the screen's largest chi^2 over the rows ready at ``fill`` (:func:`screen`)."""
     ring = block1(iw, iw, I_RING)
-    return screen(block2(fw, iw, B_S_BASE), block2(fw, iw, B_S_TAPS), block1(iw, iw, I_S_FIRST),
-                  block1(fw, iw, B_TREND), block1(iw, iw, I_S_STARTS),
-                  block2(iw, iw, I_S_SLOT), block1(iw, iw, I_REQUIRED), block2(fw, iw, B_BUF),
+    st = block1(fw, iw, B_ST)
+    return screen(block2(fw, iw, B_S_BASE), block3(fw, iw, B_S_TAPS), block1(iw, iw, I_S_FIRST),
+                  block2(iw, iw, I_S_LANES), block2(iw, iw, I_S_SLOT),
+                  block1(iw, iw, I_REQUIRED), st[ST_SUMS:ST_SUMS + 12], block2(fw, iw, B_BUF),
                   ring[RING_POS], fill, block1(fw, iw, B_S_VALS), block1(fw, iw, B_CHI))
 
 
@@ -812,9 +866,9 @@ def bank_tests(fw, iw):
     hypothesis_rows(hyp, hist[hpos + lo:hpos + n], hh[lo:])
     g, amp = block2(fw, iw, B_G)[:, :n_h], block2(fw, iw, B_AMP)[:, :n_h]
     fit_ok, g_iso = block2(fw, iw, B_FIT_OK)[:, :n_h], block2(fw, iw, B_G_ISO)[:, :n_h]
-    rows = level_tests(block2(fw, iw, B_L_BASE), block2(fw, iw, B_L_TAPS),
-                       block1(iw, iw, I_L_FIRST), block1(fw, iw, B_TREND),
-                       block1(iw, iw, I_L_STARTS), block2(iw, iw, I_L_SLOT),
+    rows = level_tests(block2(fw, iw, B_L_BASE), block3(fw, iw, B_L_TAPS),
+                       block1(iw, iw, I_L_FIRST), block2(iw, iw, I_L_LANES),
+                       block1(fw, iw, B_TREND), block2(iw, iw, I_L_SLOT),
                        block1(iw, iw, I_L_REQUIRED), block1(fw, iw, B_L_VALS),
                        block3(fw, iw, B_L_CHOL), fill, buf, pos, hh[n - 1], dp[DP_FIT_LEVEL],
                        dp[DP_FIT_ALLOW], block1(fw, iw, B_Z), block2(fw, iw, B_SIG)[:n_h],
@@ -945,11 +999,23 @@ def imu_resume(vp, fw, iw, t, gyro, accel):
         st[ST_ARMED_AT] = max(armed_at, t + dp[DP_WARMUP])
         st[ST_MAX] = 0.0
     w = block2(fw, iw, B_W)
-    st[ST_FILLED] += residual_step(
+    buf, ring = block2(fw, iw, B_BUF), block1(iw, iw, I_RING)
+    pos = ring[RING_POS]
+    old = np.empty(6)
+    for c in range(6):
+        old[c] = buf[pos, c]
+    filled = residual_step(
         vp, block2(fw, iw, B_JROT), dp[DP_MASS], gyro, accel, w[1], w[0],
         0.0 if restart else t - prev, 0 if restart else int(np.rint(periods)) - 1, restart,
-        dp[DP_DRAG:DP_DRAG + 3], st, block2(fw, iw, B_CONTRIB), block2(fw, iw, B_PREV),
-        block2(fw, iw, B_BUF), block3(fw, iw, B_HIST), block1(iw, iw, I_RING))
+        dp[DP_DRAG:DP_DRAG + 3], st, block2(fw, iw, B_CONTRIB), block2(fw, iw, B_PREV), buf,
+        block3(fw, iw, B_HIST), ring)
+    st[ST_FILLED] += filled
+    # the screen's baseline sums: slid by the sample, summed afresh once per buffer length
+    sums, trend = st[ST_SUMS:ST_SUMS + 12], block1(fw, iw, B_TREND)
+    if filled or ring[RING_POS] == 0:
+        baseline_sums(trend, buf, ring[RING_POS], sums)
+    else:
+        slide_sums(trend, sums, old, buf[pos])
     st[ST_PREV] = t
     code = 0
     armed = not math.isnan(st[ST_ARMED_AT]) and t >= st[ST_ARMED_AT] - EPS_T
