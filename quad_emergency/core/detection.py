@@ -484,7 +484,7 @@ class ShapeBank:
         sums = np.zeros(12)
         _k.baseline_sums(f.trend, buf, pos, sums)
         return _k.screen(f.base, f.group_taps, f.group_first, f.group_slot, f.slot,
-                         self.required, sums, buf, pos, fill, f.values, self._chi)
+                         self.required, sums, buf, pos, self.size, fill, f.values, self._chi)
 
     def signatures(self, lift_ang, mom_ang, lin):
         """Return the signatures (rows, H, n_params) in each row's parameter layout.

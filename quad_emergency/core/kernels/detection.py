@@ -276,7 +276,7 @@ def channel_filters(base, taps, first, lanes, trend, buf, pos, out):
     """
     sums = np.zeros(12)
     baseline_sums(trend, buf, pos, sums)
-    window_filters(base, taps, first, lanes, sums, buf, pos, out)
+    window_filters(base, taps, first, lanes, sums, buf, pos, trend.shape[0], out)
 
 
 @njit
@@ -314,12 +314,12 @@ def slide_sums(trend, sums, old, new):
 
 
 @njit
-def window_filters(base, taps, first, lanes, sums, buf, pos, out):
+def window_filters(base, taps, first, lanes, sums, buf, pos, size, out):
     """Fill ``out`` with :func:`channel_filters` given the buffer's baseline ``sums``.
 
-    A group's six lanes are summed side by side (independent sums, each in sample order).
+    ``size`` is the buffer length B. A group's six lanes are summed side by side (independent
+    sums, each in sample order).
     """
-    size = buf.shape[0] // 2
     acc = np.empty(6)
     for g in range(first.shape[0]):
         f = first[g]
@@ -353,14 +353,14 @@ def row_norms(vals, slot, out):
 
 
 @njit
-def screen(base, taps, first, lanes, slot, required, sums, buf, pos, fill, vals, chi):
+def screen(base, taps, first, lanes, slot, required, sums, buf, pos, size, fill, vals, chi):
     """Return the largest fixed-shape chi^2 of the rows ready at ``fill`` samples.
 
     ``chi`` (rows,) is filled with ``|w|^2`` of each row (:func:`window_filters` with the
-    whitened filters and the buffer's baseline ``sums``, :func:`row_norms`), 0 for a row
-    needing more than ``fill`` samples.
+    whitened filters and the baseline ``sums`` of ``buf[pos:pos + size]``, :func:`row_norms`),
+    0 for a row needing more than ``fill`` samples.
     """
-    window_filters(base, taps, first, lanes, sums, buf, pos, vals)
+    window_filters(base, taps, first, lanes, sums, buf, pos, size, vals)
     row_norms(vals, slot, chi)
     top = 0.0
     for r in range(chi.shape[0]):
@@ -841,7 +841,8 @@ def screen_ws(fw, iw, fill):
     return screen(block2(fw, iw, B_S_BASE), block3(fw, iw, B_S_TAPS), block1(iw, iw, I_S_FIRST),
                   block2(iw, iw, I_S_LANES), block2(iw, iw, I_S_SLOT),
                   block1(iw, iw, I_REQUIRED), st[ST_SUMS:ST_SUMS + 12], block2(fw, iw, B_BUF),
-                  ring[RING_POS], fill, block1(fw, iw, B_S_VALS), block1(fw, iw, B_CHI))
+                  ring[RING_POS], block1(fw, iw, B_TREND).shape[0], fill,
+                  block1(fw, iw, B_S_VALS), block1(fw, iw, B_CHI))
 
 
 @njit
