@@ -818,12 +818,20 @@ class ImuHealth:
     def __init__(self, config, accel_limit, params=None, state=None):
         self.config = config
         self.accel_limit = accel_limit
-        self.params = params if params is not None else np.zeros(_k.HP_SIZE)
-        self.params[[_k.HP_GYRO_RANGE, _k.HP_ACCEL_LIMIT, _k.HP_MARGIN, _k.HP_IMPLAUSIBLE,
-                     _k.HP_STUCK, _k.HP_EVIDENCE]] = (
-            config.gyro_range, accel_limit, config.specific_force_margin,
-            config.implausible_samples, config.stuck_samples, config.noise_evidence)
-        self.state = state if state is not None else np.zeros(_k.HS_SIZE)
+        self.bind(params if params is not None else np.zeros(_k.HP_SIZE),
+                  state if state is not None else np.zeros(_k.HS_SIZE))
+
+    def bind(self, params, state):
+        """Keep the parameters and the state in ``params`` (HP_SIZE,), ``state`` (HS_SIZE,).
+
+        (Views into the detector's workspace.) The stream is forgotten.
+        """
+        c = self.config
+        self.params, self.state = params, state
+        params[[_k.HP_GYRO_RANGE, _k.HP_ACCEL_LIMIT, _k.HP_MARGIN, _k.HP_IMPLAUSIBLE,
+                _k.HP_STUCK, _k.HP_EVIDENCE]] = (
+            c.gyro_range, self.accel_limit, c.specific_force_margin, c.implausible_samples,
+            c.stuck_samples, c.noise_evidence)
         self.reset()
 
     def reset(self):
@@ -1038,7 +1046,10 @@ class RotorFailureDetector:
         self._ws = ws
         self._st, self._buf, self._hist, self._ring = ws['st'], ws['buf'], ws['hist'], ws['ring']
         self._motor = _MotorModel(self.vehicle, self._vp, ws['ms'])
-        self.health = ImuHealth(self.config, self._accel_limit, ws['hp'], ws['hs'])
+        if getattr(self, 'health', None) is None:
+            self.health = ImuHealth(self.config, self._accel_limit, ws['hp'], ws['hs'])
+        else:
+            self.health.bind(ws['hp'], ws['hs'])
         st = self._st
         st[[_k.ST_T_IMU, _k.ST_PREV, _k.ST_ARMED_AT]] = math.nan
         st[_k.ST_PY_EVAL] = self._record
