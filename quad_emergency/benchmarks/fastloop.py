@@ -27,8 +27,12 @@ GOAL_CLOSED = 200.0      # x real time, simulator + controller + detector armed 
 GOAL_AFTER = 500.0       # x real time after the detection
 
 
-def _per_call(fn, n, repeat):
-    """Return the median seconds per call of ``fn`` over ``repeat`` blocks of ``n`` calls."""
+def per_call(fn, n, repeat):
+    """Return (median, min) seconds per call of ``fn`` over ``repeat`` blocks of ``n`` calls.
+
+    One call first (a kernel's first call loads or compiles it). Defined here, not in
+    ``timing``, because :func:`measure` also runs against the baseline tree.
+    """
     fn()
     samples = []
     for _ in range(repeat):
@@ -36,7 +40,11 @@ def _per_call(fn, n, repeat):
         for _ in range(n):
             fn()
         samples.append((time.perf_counter() - t0) / n)
-    return statistics.median(samples)
+    return statistics.median(samples), min(samples)
+
+
+def _per_call(fn, n, repeat):
+    return per_call(fn, n, repeat)[0]
 
 
 def measure(quick=False):

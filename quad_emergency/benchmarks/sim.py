@@ -13,21 +13,14 @@ from ..core.sim import SimConfig, Simulator
 from ..core.trim import nominal_hover_speeds
 from ..core.trim import solve_relaxed_hover
 from ..core.vehicle import load_vehicle
+from .fastloop import per_call
 from .timing import md_table
 
 TITLE = 'Simulator real-time factor'
 GOAL = 50.0     # x real time at 1 kHz with the controller in the loop (issue 3)
 
 
-def _per_call(fn, n, repeat):
-    """Return (median, min) seconds per call of ``fn`` over ``repeat`` blocks of ``n`` calls."""
-    samples = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            fn()
-        samples.append((time.perf_counter() - t0) / n)
-    return statistics.median(samples), min(samples)
+_per_call = per_call
 
 
 class _TimedController:

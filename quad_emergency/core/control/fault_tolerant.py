@@ -33,7 +33,7 @@ from ..dynamics import QuadrotorModel
 from ..kernels import fault_tolerant as _law
 from .allocation import MotorEstimate
 from .config import FaultTolerantConfig
-from .geometry import vec
+from .geometry import OptionalSlot, vec
 from .linearize import ControlDesignError, failure_roles, linearize, quasi_trim, relaxed_hover_trim
 from .lqr import design
 
@@ -224,15 +224,7 @@ class FaultTolerantController:
     def hold_acc(self, value):
         self.state[_law.HOLD_ACC:_law.HOLD_ACC + 2] = np.nan if value is None else value
 
-    @property
-    def t_last(self):
-        """Time [s] of the last :meth:`update`, or None."""
-        t = float(self.state[_law.T_LAST])
-        return None if math.isnan(t) else t
-
-    @t_last.setter
-    def t_last(self, value):
-        self.state[_law.T_LAST] = np.nan if value is None else value
+    t_last = OptionalSlot(_law.T_LAST, 'Time [s] of the last :meth:`update`, or None.')
 
     @property
     def status(self):

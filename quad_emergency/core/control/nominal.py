@@ -17,15 +17,13 @@ The law itself is compiled, :func:`quad_emergency.core.kernels.nominal.update` (
 implementation); the class here packs the configuration, owns the state vector and calls it.
 """
 
-import math
-
 import numpy as np
 
 from ..dynamics import QuadrotorModel
 from ..kernels import nominal as _law
 from .allocation import MotorEstimate, wrench_matrix
 from .config import NominalConfig
-from .geometry import vec
+from .geometry import OptionalSlot, vec
 
 
 class NominalController:
@@ -70,25 +68,9 @@ class NominalController:
     def integral(self, value):
         self.integral[:] = value
 
-    @property
-    def yaw_w(self):
-        """Heading setpoint [rad; world ENU], or None until the first update holds it."""
-        yaw = float(self.state[_law.YAW])
-        return None if math.isnan(yaw) else yaw
-
-    @yaw_w.setter
-    def yaw_w(self, value):
-        self.state[_law.YAW] = np.nan if value is None else value
-
-    @property
-    def t_last(self):
-        """Time [s] of the last :meth:`update`, or None."""
-        t = float(self.state[_law.T_LAST])
-        return None if math.isnan(t) else t
-
-    @t_last.setter
-    def t_last(self, value):
-        self.state[_law.T_LAST] = np.nan if value is None else value
+    yaw_w = OptionalSlot(_law.YAW, 'Heading setpoint [rad; world ENU], or None until the '
+                                   'first update holds it.')
+    t_last = OptionalSlot(_law.T_LAST, 'Time [s] of the last :meth:`update`, or None.')
 
     @property
     def status(self):
