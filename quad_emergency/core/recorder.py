@@ -151,10 +151,14 @@ class FlightRecorder(Component):
                 self.collision = hit.name
 
     def extend_log(self, rows, setpoints, tilts):
-        """Append rows logged by the compiled loop (arrays of (n, 18), (n, 3), (n,))."""
-        self.rows.extend(rows.tolist())
-        self.setpoints.extend(setpoints.tolist())
-        self.tilts.extend(tilts.tolist())
+        """Append rows logged by the compiled loop (arrays of (n, 18), (n, 3), (n,)).
+
+        The rows are kept as views of one copy of each block (``np.array(self.rows)`` stacks
+        them with the rows logged here).
+        """
+        self.rows.extend(rows.copy())
+        self.setpoints.extend(setpoints.copy())
+        self.tilts.extend(tilts.copy())
 
     def _log(self):
         row, sp, tilt = self._last
