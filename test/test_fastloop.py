@@ -60,14 +60,46 @@ def test_a_crash_landing_touches_down_at_the_same_instant(vehicle):
     _same_flight(bus, fast)
 
 
+@pytest.mark.parametrize('rotor', [1, 3])
+def test_the_detector_node_flies_in_the_compiled_loop_to_the_last_bit(vehicle, rotor):
+    sc = load_scenario('failure_at_hover').with_overrides(
+        noise=True, seed=2, duration=6.0, detection='detector', failed_rotor=(rotor,))
+    bus, fast = _both(sc, vehicle=vehicle)
+    assert bus.declared_rotors == (rotor,)
+    _same_flight(bus, fast)
+
+
+@pytest.mark.parametrize('declare', [True, False])
+def test_a_detector_watching_a_nominal_hover_flies_the_same(vehicle, declare):
+    from quad_emergency.core.detection import RotorFailureDetector
+    sc = load_scenario('nominal_hover').with_overrides(
+        noise=True, seed=1, duration=4.0, detection='detector' if declare else 'none')
+    runs = [run_scenario(sc, vehicle, detector=RotorFailureDetector(vehicle), engine=engine)
+            for engine in ('bus', 'compiled')]
+    assert [r.engine for r in runs] == ['bus', 'compiled']
+    _same_flight(*runs)
+
+
+def test_the_paper_mission_with_the_detector_lands_the_same_way(vehicle):
+    from quad_emergency.core.mission import run_mission
+    runs = [run_mission(vehicle=vehicle, detection='detector', noise=True, seed=2,
+                        slow_latency=0.05, engine=engine)[0] for engine in ('bus', 'compiled')]
+    bus, fast = runs
+    assert bus.summary['outcome'] == 'landed' and fast.engine == 'compiled'
+    _same_flight(bus, fast)
+    assert fast.summary['mission']['events'] == bus.summary['mission']['events']
+
+
 def test_graphs_outside_the_loop_run_on_the_bus_or_are_refused_by_name(vehicle):
-    detector = load_scenario('failure_at_hover').with_overrides(
+    from quad_emergency.core.graph import Component
+    sc = load_scenario('failure_at_hover').with_overrides(
         duration=0.5, failure_time=0.2, detection='detector')
-    assert run_scenario(detector, vehicle, engine='auto').engine == 'bus'
-    with pytest.raises(ValueError, match='DetectorComponent'):
-        run_scenario(detector, vehicle, engine='compiled')
+    assert run_scenario(sc, vehicle, engine='auto').engine == 'compiled'
+    assert run_scenario(sc, vehicle, engine='auto', components=[Component()]).engine == 'bus'
+    with pytest.raises(ValueError, match='Component'):
+        run_scenario(sc, vehicle, engine='compiled', components=[Component()])
     with pytest.raises(ValueError, match='engine must be one of'):
-        run_scenario(detector, vehicle, engine='fast')
+        run_scenario(sc, vehicle, engine='fast')
 
 
 def test_turbulence_and_a_gust_fly_the_same_on_both(vehicle):

@@ -1220,13 +1220,17 @@ class RotorFailureDetector:
         ``imu_fault`` is set while the IMU stream is not trusted (:class:`ImuHealth`).
         """
         t = self._t_imu if self._t_imu is not None else 0.0
+        return self._status_at(t, self.armed, self.max_statistic)
+
+    def _status_at(self, t, armed, max_statistic):
+        """Return :meth:`status` as it was at ``t`` [s] with ``armed`` and ``max_statistic``."""
         if self.decisions:
             return FaultStatus(t, self.failed_rotors, min(d.confidence for d in self.decisions),
                                self.decision.t, self.decisions[-1].t, self.imu_fault)
-        if not self.armed:
+        if not armed:
             return FaultStatus(t, (), 0.0, None, None, self.imu_fault)
         # P(no fault) with prior odds that put the detection threshold at 50 %
-        x = 0.5 * (self.max_statistic - self.thresholds.detect)
+        x = 0.5 * (max_statistic - self.thresholds.detect)
         return FaultStatus(t, (), 1.0 / (1.0 + math.exp(min(50.0, x))), None, None,
                            self.imu_fault)
 
@@ -1348,10 +1352,19 @@ class RotorFailureDetector:
                 and gyro.shape == _SHAPE3 and accel.shape == _SHAPE3 \
                 and gyro.dtype == _FLOAT and accel.dtype == _FLOAT:
             code = _k.imu_step(self._vp, self._fw, self._iw, self._motor.queue, t, gyro, accel)
-            if not code:
-                return True
-            if not code & _k.STEP_REJECT:
-                return self._after_step(code, t)
+            return self._finish_imu(code, sample)
+        return self._update_imu_checked(sample)
+
+    def _finish_imu(self, code, sample):
+        """Finish ``sample`` after :func:`.kernels.detection.imu_step` returned ``code``.
+
+        What :meth:`update_imu` does after the kernel (the compiled closed loop calls the
+        kernel itself, then this); return False if the sample is rejected.
+        """
+        if not code:
+            return True
+        if not code & _k.STEP_REJECT:
+            return self._after_step(code, float(sample.t))
         return self._update_imu_checked(sample)
 
     def _update_imu_checked(self, sample):

@@ -12,10 +12,17 @@ delivery, the same random streams as ``bus.run``, so a flight is the same flight
   declaration, ground contact, a diverging state (the loop stops before such a step).
 
 Supported graphs (:func:`unsupported` says why another one is not): the simulator (every
-sample published), an optional oracle detector, a scenario
-setpoint source, the controller node with a
-:class:`~quad_emergency.core.control.FlightController` and the recorder. A graph with the
-detector node, the guidance or slow components runs on the bus alone.
+sample published), an optional oracle detector or detector node (a
+:class:`~quad_emergency.core.detection.RotorFailureDetector`), a scenario setpoint source or
+the guidance, the controller node with a
+:class:`~quad_emergency.core.control.FlightController`, the slow components and the recorder.
+
+The detector node: the loop feeds it the step's IMU sample (:func:`.kernels.detection.
+imu_step`), telemetry and command in the bus's order and keeps its heartbeat, while what it
+publishes stays what it published (so a heartbeat changes nothing for its subscribers) and
+telemetry flags no rotor; else the bus steps. When the detector needs Python for an input
+(an ``imu_step`` code, a flag count reached), the loop ends that step and Python feeds the
+step's remaining inputs through ``DetectorComponent.handle`` and delivers its outputs.
 """
 
 import math
@@ -23,15 +30,18 @@ import math
 import numpy as np
 
 from .control.supervisor import FAULT_TOLERANT
-from .components import (ControllerComponent, LandingSpotComponent, OracleDetectorComponent,
-                         PlannerComponent, ScenarioSetpointComponent, SimulatorComponent)
-from .mission import GuidanceComponent
+from .components import (ControllerComponent, DetectorComponent, LandingSpotComponent,
+                         OracleDetectorComponent, PlannerComponent, ScenarioSetpointComponent,
+                         SimulatorComponent, _same_fault)
+from .mission import HOLD, GuidanceComponent
 from .kernels import closed_loop as _loop
 from .recorder import FlightRecorder
 from .signals import BatterySample, ImuSample, OdometrySample, RotorSpeeds
-from .topics import BATTERY, IMU, ODOM, ROTOR_SPEEDS, SETPOINT, TRUTH, TRUTH_ROTORS
+from .topics import BATTERY, FAULT, IMU, ODOM, ROTOR_COMMAND, ROTOR_SPEEDS, SETPOINT, TRUTH, \
+    TRUTH_ROTORS
 
 _ROLES = {SimulatorComponent: 'sim', OracleDetectorComponent: 'oracle',
+          DetectorComponent: 'detector',
           ScenarioSetpointComponent: 'setpoint', GuidanceComponent: 'setpoint',
           ControllerComponent: 'controller', FlightRecorder: 'recorder',
           LandingSpotComponent: 'slow', PlannerComponent: 'slow'}
@@ -60,6 +70,11 @@ def unsupported(components):
         return 'the simulator component decimates its outputs'
     if type(roles['controller'].controller) is not FlightController:
         return 'the controller is not a FlightController'
+    det = roles.get('detector')
+    if det is not None:
+        from .detection import RotorFailureDetector
+        if type(det.detector) is not RotorFailureDetector:
+            return 'the detector node does not hold a RotorFailureDetector'
     if any(c.period for c in components):
         return 'a component with a periodic tick'
     return None
@@ -91,6 +106,8 @@ class FastLoop:
         self.ctrl_comp = by_role['controller']
         self.fc = self.ctrl_comp.controller
         self.recorder = by_role['recorder']
+        self.det_comp = by_role.get('detector')
+        self.det = None if self.det_comp is None else self.det_comp.detector
         self.kernel_steps = 0          # steps taken by the compiled loop
         self.bus_steps = 0             # steps taken by the bus (events)
         self.calls = 0                 # kernel calls
@@ -145,6 +162,7 @@ class FastLoop:
                               0.0])
         self.cmd_held = np.array(self.sim_comp.command, dtype=float)
         self.fc_command = np.array(fc.command, dtype=float)
+        self._load_detector()
         ft = fc.fault_tolerant if cv[_loop.MODE] == 1.0 else None
         self._ft = ft
         if ft is None:
@@ -160,6 +178,111 @@ class FastLoop:
         cv[_loop.SP_T] = sp.t
         cv[_loop.SP_POS:_loop.SP_POS + 3] = sp.pos_w
         cv[_loop.SP_VEL:_loop.SP_VEL + 3] = sp.vel_w
+
+    # -- the detector node ------------------------------------------------------------------
+    def _load_detector(self):
+        """Copy the detector node's Python state into ``dv`` (and the kernel's arrays)."""
+        dv = np.zeros(_loop.DV_SIZE)
+        self.dv = dv
+        det, comp = self.det, self.det_comp
+        if det is None:
+            self.det_args = (np.zeros(1), np.zeros(1), np.zeros(1, dtype=np.int64),
+                             np.zeros((1, 5)), np.zeros(1), np.zeros(1), np.zeros(1))
+            return
+        c, motor = det.config, det._motor
+        dv[_loop.DV_ON] = 1.0
+        dv[_loop.DV_DECLARE] = 1.0 if comp.declare else 0.0
+        dv[_loop.DV_BEAT_NEXT], dv[_loop.DV_BEAT_PERIOD] = comp._beat.next, comp._beat.period
+        none = math.nan
+        dv[_loop.DV_T_ESC] = none if det._t_esc is None else det._t_esc
+        dv[_loop.DV_T_CMD] = none if det._t_cmd is None else det._t_cmd
+        dv[_loop.DV_COMP_CMD_T] = none if comp.command_t is None else comp.command_t
+        dv[_loop.DV_CMD_PERIOD], dv[_loop.DV_MAX_WAIT] = comp.command_period, comp.max_wait
+        dv[_loop.DV_ESC_FLOOR] = det.thresholds.esc_z * c.esc_noise
+        dv[_loop.DV_ESC_REL], dv[_loop.DV_ESC_SAMPLES] = c.esc_relative_tolerance, \
+            c.esc_samples
+        dv[_loop.DV_HAS_W0] = 0.0 if det._w_measured is None else 1.0
+        dv[_loop.DV_WARMUP] = c.warmup
+        dv[_loop.DV_COUNT:_loop.DV_COUNT + 4] = det._esc_count
+        dv[_loop.DV_SPIN:_loop.DV_SPIN + 4] = motor.spin
+        self.det_args = (det._vp, det._fw, det._iw, motor.queue, det._st, motor.state,
+                         motor._w0)
+        self.det_ok = self._detector_in_loop()
+
+    def _detector_in_loop(self):
+        """Return True if the loop can feed the detector node (else the bus steps).
+
+        The loop feeds it while the status it publishes stays the one published (so a
+        heartbeat changes nothing for its subscribers), nothing waits for a command, the
+        motor model runs and ESC telemetry flags no rotor.
+        """
+        det, comp = self.det, self.det_comp
+        if comp.waiting or det.imu_fault or det._motor.t is None or not det._esc_seen \
+                or det._esc_flag or det._esc_col is not None:
+            return False
+        from .kernels import detection as _kd
+        st = det._st
+        if st[_kd.ST_FLOOR] != det.thresholds.detect or \
+                st[_kd.ST_SCREEN_ONLY] != float(bool(det.decisions)):
+            return False                       # _sync_esc would change them
+        if not comp.declare:
+            return True
+        if comp.published is None or not _same_fault(det.status(), comp.published):
+            return False
+        if det.decisions:
+            rotors = det.failed_rotors
+            if self.ctrl_comp.declared != rotors or self.recorder.declared_at is None:
+                return False
+            sp = self.setpoint_comp
+            if isinstance(sp, GuidanceComponent) and \
+                    (sp.phase == HOLD or sp.failed_rotors != rotors):
+                return False
+        return True
+
+    def _store_detector(self):
+        """Copy ``dv`` back into the detector node and its detector."""
+        det, comp, dv = self.det, self.det_comp, self.dv
+        if det is None:
+            return
+        det._t_esc = None if math.isnan(dv[_loop.DV_T_ESC]) else float(dv[_loop.DV_T_ESC])
+        det._t_cmd = None if math.isnan(dv[_loop.DV_T_CMD]) else float(dv[_loop.DV_T_CMD])
+        ct = dv[_loop.DV_COMP_CMD_T]
+        comp.command_t = None if math.isnan(ct) else float(ct)
+        det._esc_count = [int(k) for k in dv[_loop.DV_COUNT:_loop.DV_COUNT + 4]]
+        late = int(dv[_loop.DV_LATE])
+        if late:
+            det.rejected['late_command'] += late
+            dv[_loop.DV_LATE] = 0.0
+        beats = int(dv[_loop.DV_BEATS])
+        if beats:
+            comp._beat.next = float(dv[_loop.DV_BEAT_NEXT])
+            comp.published = det._status_at(float(dv[_loop.DV_BEAT_T]),
+                                            dv[_loop.DV_BEAT_ARMED] != 0.0,
+                                            float(dv[_loop.DV_BEAT_MAX]))
+            self.bus.counts[FAULT] = self.bus.counts.get(FAULT, 0) + beats
+            dv[_loop.DV_BEATS] = 0.0
+
+    def _feed_detector(self):
+        """Feed the detector node the step's inputs the loop left (as the bus would).
+
+        Called with the objects holding the state (after :meth:`_store`); returns its outputs.
+        """
+        comp, det, sim = self.det_comp, self.det, self.sim
+        pend = int(self.dv[_loop.DV_PENDING])
+        self.dv[_loop.DV_PENDING] = 0.0
+        t = sim._t
+        out = []
+        if pend & _loop.PEND_IMU_CODE:
+            det._finish_imu(int(self.dv[_loop.DV_IMU_CODE]), sim._imu)
+            out += comp._status()
+        elif pend & _loop.PEND_IMU:
+            out += comp.handle(IMU, sim._imu, t)
+        if pend & _loop.PEND_ESC:
+            out += comp.handle(ROTOR_SPEEDS, sim._esc, t)
+        if pend & _loop.PEND_CMD:
+            out += comp.handle(ROTOR_COMMAND, RotorSpeeds(self.sim_comp.command_t,
+                                                          np.array(self.sim_comp.command)), t)
+        return out
 
     def _flush_log(self):
         n = int(self.logv[_loop.LOG_COUNT])
@@ -223,6 +346,7 @@ class FastLoop:
             self.setpoint_comp.next_tick = self.spv[_loop.SPV_NEXT]
             self.bus.counts[SETPOINT] = self.bus.counts.get(SETPOINT, 0) + ticks
             self.spv[_loop.SPV_TICKS] = 0.0
+        self._store_detector()
         if self._fresh:                         # the recorder's newest truth sample
             self._deliver([(BATTERY, self._battery()),
                            (TRUTH_ROTORS, RotorSpeeds(sim._t, sim._s[13:17].copy())),
@@ -252,7 +376,8 @@ class FastLoop:
         try:
             while bus.t < until - 1e-9 and not (stop and stop()):
                 if self.ctrl_comp.setpoint is None or \
-                        self.setpoint_comp.needs_every_odometry():
+                        self.setpoint_comp.needs_every_odometry() or \
+                        (self.det is not None and not self.det_ok):
                     self._bus_step()          # the loop needs a setpoint to extrapolate
                     continue
                 code, taken = self._advance(until)
@@ -273,7 +398,17 @@ class FastLoop:
                                    (TRUTH_ROTORS, RotorSpeeds(t, self.s[13:17].copy())),
                                    (TRUTH, self._truth())])
                     self.logv[_loop.LOG_NEXT] = self.recorder._next_log
-                if code & _loop.STOP_SETPOINT:
+                if code & _loop.STOP_DETECTOR:
+                    self._store()
+                    self._loaded = False
+                    out = self._feed_detector()
+                    if code & _loop.STOP_SETPOINT:
+                        self._setpoint_tick(out)
+                    else:
+                        bus._publish(self.det_comp, out)
+                        bus._deliver(bus.t)
+                    self._load()
+                elif code & _loop.STOP_SETPOINT:
                     self._setpoint_tick()
                 if code & _loop.STOP_BUS:
                     self._bus_step()
@@ -307,7 +442,8 @@ class FastLoop:
             self.cmd_held, self.fc_command, self.fc.nominal.cfg, self.fc.nominal.state,
             self.fc.nominal._diag, *self.f_args, self.fc.motor.state, self.recorder.metrics,
             float(until), CHUNK, events[0].t if events else math.inf,
-            bus_at, self.spv, self.logv, self.log_rows, self.log_sps, self.log_tilts)
+            bus_at, self.spv, self.logv, self.log_rows, self.log_sps, self.log_tilts, self.dv,
+            *self.det_args)
         self.calls += 1
         self.kernel_steps += taken
         self._fresh += taken
@@ -316,14 +452,21 @@ class FastLoop:
             counts[name] = counts.get(name, 0) + taken
         return code, taken
 
-    def _setpoint_tick(self):
-        """Give the setpoint source the step's odometry and deliver its setpoint."""
+    def _setpoint_tick(self, faults=()):
+        """Give the setpoint source the step's odometry and deliver its setpoint.
+
+        ``faults``: the detector node's outputs of the step (queued before the setpoint's,
+        as on the bus).
+        """
         odom = self._odometry()
         comp, spv, bus = self.setpoint_comp, self.spv, self.bus
         comp.next_tick = spv[_loop.SPV_NEXT]                # after the loop's silent ticks
         bus.counts[SETPOINT] = bus.counts.get(SETPOINT, 0) + int(spv[_loop.SPV_TICKS])
         spv[_loop.SPV_TICKS] = 0.0
-        bus._publish(comp, comp.handle(ODOM, odom, odom.t))
+        out = comp.handle(ODOM, odom, odom.t)
+        if faults:
+            bus._publish(self.det_comp, faults)
+        bus._publish(comp, out)
         bus._deliver(odom.t)                     # setpoint, state, requests (slow: delayed)
         self._set_setpoint(self.cv, self.ctrl_comp.setpoint)
         spv[_loop.SPV_NEXT] = comp.next_tick

@@ -1,7 +1,7 @@
 """The closed loop compiled: vehicle, sensors, flight controller and scoring for many steps.
 
 :func:`run` advances what the in-process bus would do in one ``spin_once`` per step for the
-graph of a simulated flight without a detector node (simulator, scenario setpoints, the
+graph of a simulated flight (simulator, an optional detector node, setpoints, the
 controller, the recorder; :mod:`quad_emergency.core.fastloop` wires it), in the same order
 and with the same kernels:
 
@@ -12,6 +12,12 @@ and with the same kernels:
    fault-tolerant law (:func:`.nominal.update`, :func:`.fault_tolerant.update`), the command
    held for the next step;
 4. the truth to the recorder's score (:func:`.scoring.score_truth`).
+
+With a detector node (``dv[DV_ON]``) the step's new IMU sample goes to
+:func:`.detection.imu_step`, its telemetry and the controller's command to the detector's
+telemetry and command updates, in the bus's order, and the node's heartbeat is kept in
+``dv``; an input the detector needs Python for ends the loop after the step
+(:data:`STOP_DETECTOR`, ``dv[DV_PENDING]`` the inputs still to be fed).
 
 It returns to Python (:data:`STOP_*` bits) *before* a step that needs the bus (a scheduled
 failure, the oracle's declaration, ground contact, a non-finite state: the state is left as
@@ -26,6 +32,8 @@ import numpy as np
 
 from . import fault_tolerant as _ft
 from . import nominal as _nominal
+from .detection import MS_RUN, MS_T, MS_W, QUEUE_FULL, ST_ARMED_AT, ST_MAX, ST_T_IMU, \
+    imu_step, motor_advance, motor_command
 from .jit import njit
 from .plant import EPS_T, TICK_NEXT, add_noise, limit_command, perturb_quaternion, step, \
     ticker_due, turbulent, wind_at
@@ -40,6 +48,7 @@ STOP_SETPOINT = 8     # the step's odometry reached the setpoint tick (step take
 STOP_LOG = 16         # the step's truth reached the log tick (step taken)
 STOP_COMMAND = 32     # the controller returned a non-finite command (step taken)
 STOP_LOG_FULL = 64    # the log buffer is full (step taken)
+STOP_DETECTOR = 128   # the detector node needs Python for inputs of the step (step taken)
 
 # simulator scalars ``sv``
 T, T_BASE, N_BASE, DT, ENERGY, POWER, CAPACITY, STOP_SPEED, GROUND, STEPS, NOISY = range(11)
@@ -64,6 +73,32 @@ CTRL_SIZE = 13
 SPV_NEXT, SPV_PERIOD, SPV_STEADY_UNTIL, SPV_TICKS, SPV_WAKE = range(5)
 # recorder ``logv``: its log tick, whether rows are logged here (no map to check), rows logged
 LOG_NEXT, LOG_PERIOD, LOG_HERE, LOG_COUNT = range(4)
+# the detector node ``dv`` (DetectorComponent and what RotorFailureDetector keeps in Python)
+DV_ON = 0             # 1.0: a detector node is fed here
+DV_DECLARE = 1        # 1.0: it publishes its status (heartbeats)
+DV_BEAT_NEXT = 2      # [s] its heartbeat's next tick (Every.next)
+DV_BEAT_PERIOD = 3    # [s] the heartbeat
+DV_BEATS = 4          # heartbeats published here
+DV_BEAT_T = 5         # [s] the newest one's stamp
+DV_BEAT_MAX = 6       # the detector's max_statistic then
+DV_BEAT_ARMED = 7     # 1.0: the detector was armed then
+DV_T_ESC = 8          # [s] the detector's last telemetry stamp; NaN: none
+DV_T_CMD = 9          # [s] the detector's last command stamp; NaN: none
+DV_COMP_CMD_T = 10    # [s] the node's newest command stamp; NaN: none
+DV_CMD_PERIOD = 11    # [s] the node's command_period
+DV_MAX_WAIT = 12      # [s] the node's max_wait
+DV_ESC_FLOOR = 13     # [rad/s] the ESC deficit floor (esc_z esc_noise)
+DV_ESC_REL = 14       # esc_relative_tolerance
+DV_ESC_SAMPLES = 15   # esc_samples
+DV_HAS_W0 = 16        # 1.0: the motor model starts at measured speeds (set, unused here)
+DV_WARMUP = 17        # [s] warm-up before the tests arm
+DV_LATE = 18          # late commands counted here
+DV_PENDING = 19       # PEND_* bits: the step's inputs Python still has to feed
+DV_IMU_CODE = 20      # imu_step's code of the step's IMU sample (with PEND_IMU_CODE)
+DV_COUNT = 21         # the ESC deficit counters (4)
+DV_SPIN = 25          # the rotors' spin directions (4)
+DV_SIZE = 29
+PEND_IMU, PEND_IMU_CODE, PEND_ESC, PEND_CMD = 1, 2, 4, 8
 
 
 @njit
@@ -158,11 +193,85 @@ def _control(vp, cv, odom, cmd_held, fc_command, n_cfg, n_state, n_diag, f_cfg, 
 
 
 @njit
+def _would_wait(dv, t):
+    """Return True if the node would hold a sample at ``t`` [s] for its command."""
+    ct = dv[DV_COMP_CMD_T]
+    return ct == ct and t > ct + dv[DV_CMD_PERIOD] + EPS_T and 0.0 < dv[DV_MAX_WAIT] - EPS_T
+
+
+@njit
+def _beat(dv, st):
+    """The node's status check with the status unchanged: the heartbeat when due."""
+    if dv[DV_DECLARE] == 0.0:
+        return
+    t = st[ST_T_IMU]
+    if t != t:
+        t = 0.0
+    if t >= dv[DV_BEAT_NEXT] - EPS_T:
+        dv[DV_BEAT_NEXT] = t + dv[DV_BEAT_PERIOD]
+        dv[DV_BEATS] += 1.0
+        dv[DV_BEAT_T] = t
+        dv[DV_BEAT_MAX] = st[ST_MAX]
+        dv[DV_BEAT_ARMED] = 1.0 if st[ST_T_IMU] >= st[ST_ARMED_AT] - EPS_T else 0.0
+
+
+@njit
+def _det_telemetry(dvp, dv, ms, queue, esc):
+    """RotorFailureDetector.update_telemetry while nothing is flagged; False: Python's.
+
+    Returns False, having changed nothing, if the sample is out of order, the motor model
+    has not started or a rotor reaches the flag count.
+    """
+    t = esc[0]
+    te = dv[DV_T_ESC]
+    if (te == te and t <= te + EPS_T) or ms[MS_T] != ms[MS_T]:
+        return False
+    if t >= ms[MS_T]:
+        tmp = ms.copy()
+        motor_advance(dvp, tmp, queue, t)
+        pred = tmp[MS_W:MS_W + 4]
+    else:
+        pred = ms[MS_W:MS_W + 4]
+    counts = np.zeros(4)
+    for i in range(4):
+        if ms[MS_RUN + i] == 0.0:
+            continue
+        deficit = dv[DV_SPIN + i] * (pred[i] - esc[1 + i])
+        if deficit > max(dv[DV_ESC_FLOOR], dv[DV_ESC_REL] * abs(pred[i])):
+            counts[i] = dv[DV_COUNT + i] + 1.0
+        if counts[i] >= dv[DV_ESC_SAMPLES]:
+            return False
+    dv[DV_T_ESC] = t
+    dv[DV_COUNT:DV_COUNT + 4] = counts
+    return True
+
+
+@njit
+def _det_command(dvp, dv, st, ms, queue, w0, t, cmd):
+    """The node's command (RotorFailureDetector.update_command); False: Python's."""
+    tc = dv[DV_T_CMD]
+    if tc == tc and t < tc - EPS_T:
+        return False
+    done = motor_command(dvp, ms, queue, t, cmd, w0, dv[DV_HAS_W0] != 0.0)
+    if done == QUEUE_FULL:
+        return False
+    dv[DV_T_CMD] = t
+    if done == 0:
+        dv[DV_LATE] += 1.0
+    if st[ST_ARMED_AT] != st[ST_ARMED_AT]:
+        st[ST_ARMED_AT] = t + dv[DV_WARMUP]
+    ct = dv[DV_COMP_CMD_T]
+    dv[DV_COMP_CMD_T] = t if ct != ct else max(ct, t)
+    return True
+
+
+@njit
 def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, gyro_rows,
         accel_rows, odom_rows, esc_rows, wv, turb, wind_rows, idx, imu, odom, esc, cv,
         cmd_held, fc_command,
         n_cfg, n_state, n_diag, f_cfg, f_table, f_state, f_diag, motor, metrics, until,
-        max_steps, next_event_t, bus_at, spv, logv, log_rows, log_sps, log_tilts):
+        max_steps, next_event_t, bus_at, spv, logv, log_rows, log_sps, log_tilts, dv, dvp, fw,
+        iw, queue, det_st, det_ms, det_w0):
     """Advance the closed loop (see the module docstring); return (stop bits, steps taken).
 
     Every array is updated in place: ``s`` (17) the truth state, ``sv`` the simulator
@@ -180,7 +289,10 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
     constant with zero velocity until then) only re-stamps the setpoint here, a later one
     returns, and so does odometry at ``SPV_WAKE`` (the source must see it). ``logv``: the
     recorder's log tick; with ``LOG_HERE`` the rows go into ``log_rows``, ``log_sps``,
-    ``log_tilts`` (``LOG_COUNT`` of them), else the loop returns at the tick.
+    ``log_tilts`` (``LOG_COUNT`` of them), else the loop returns at the tick. ``dv``: the
+    detector node (``DV_*``; ``DV_ON`` 0 for none), ``dvp``, ``fw``, ``iw`` the detector's
+    vehicle parameters and workspace, ``queue``, ``det_st``, ``det_ms``, ``det_w0`` its
+    pending commands, state vector, motor state and the measured start speeds.
     """
     s_new = np.empty(17)
     sf, sf_imu = np.empty(3), np.empty(3)
@@ -223,9 +335,29 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
                 wind_at(wv, turb, sv[T], dt, zero, wind_w)
         stop = 0
         silent = False
-        if _sample_sensors(vp, sv, s, wind_w, eff, gyro_bias, accel_bias, ticks, gyro_rows,
-                           accel_rows, odom_rows, esc_rows, idx, zero, imu, odom, esc,
-                           sf_imu, work):
+        new_odom = _sample_sensors(vp, sv, s, wind_w, eff, gyro_bias, accel_bias, ticks,
+                                   gyro_rows, accel_rows, odom_rows, esc_rows, idx, zero, imu,
+                                   odom, esc, sf_imu, work)
+        pend = 0
+        if dv[DV_ON] != 0.0:
+            t = sv[T]
+            if imu[0] == t:
+                if _would_wait(dv, t):
+                    pend |= PEND_IMU
+                else:
+                    code = imu_step(dvp, fw, iw, queue, t, imu[1:4], imu[4:7])
+                    if code:
+                        pend |= PEND_IMU_CODE
+                        dv[DV_IMU_CODE] = code
+                    else:
+                        _beat(dv, det_st)
+            if esc[0] == t:
+                if pend or _would_wait(dv, t) or not _det_telemetry(dvp, dv, det_ms, queue,
+                                                                    esc):
+                    pend |= PEND_ESC
+                else:
+                    _beat(dv, det_st)
+        if new_odom:
             if odom[0] >= spv[SPV_NEXT] - EPS_T:
                 if odom[0] < spv[SPV_STEADY_UNTIL] - EPS_T:
                     silent = True               # the same setpoint, stamped after the law
@@ -236,6 +368,13 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
             if not _control(vp, cv, odom, cmd_held, fc_command, n_cfg, n_state, n_diag,
                             f_cfg, f_table, f_state, f_diag, motor):
                 return stop | STOP_COMMAND, taken
+            if dv[DV_ON] != 0.0 and cv[CMD_T] == odom[0]:        # a command published
+                if pend or not _det_command(dvp, dv, det_st, det_ms, queue, det_w0, odom[0],
+                                            cmd_held):
+                    pend |= PEND_CMD
+        if pend:
+            dv[DV_PENDING] = pend
+            stop |= STOP_DETECTOR
         t = sv[T]
         cos_tilt = score_truth(metrics, t, s)
         if t >= logv[LOG_NEXT] - EPS_T:
