@@ -110,3 +110,29 @@ def test_turbulence_and_a_gust_fly_the_same_on_both(vehicle):
                                              gust_duration=1.5)
     bus, fast = _both(sc, vehicle=vehicle, sim_config=windy)
     _same_flight(bus, fast)
+
+
+@pytest.mark.parametrize('kind', ['record', 'no_esc_flags'])
+def test_a_decision_from_the_loop_s_imu_step_is_finished_in_python_the_same(vehicle, kind):
+    # record: every evaluated sample returns to Python; no ESC flags: the decision comes
+    # from imu_step's candidate code inside the loop (not from bus steps after a flag)
+    from quad_emergency.core.detection import RotorFailureDetector, load_detection_config
+
+    def detector():
+        if kind == 'record':
+            return RotorFailureDetector(vehicle, record=True)
+        return RotorFailureDetector(vehicle, load_detection_config().with_overrides(
+            esc_samples=10 ** 6))
+    sc = load_scenario('failure_at_hover').with_overrides(
+        noise=True, seed=3, duration=4.0, detection='detector', failed_rotor=(2,))
+    dets = [detector(), detector()]
+    bus, fast = [run_scenario(sc, vehicle, detector=d, engine=engine)
+                 for d, engine in zip(dets, ('bus', 'compiled'))]
+    assert fast.engine == 'compiled' and bus.declared_rotors == (2,)
+    _same_flight(bus, fast)
+    a, b = dets
+    assert (a.samples, a.peak_statistic, a.rejected) == (b.samples, b.peak_statistic, b.rejected)
+    assert len(a.history) == len(b.history)
+    for ha, hb in zip(a.history, b.history):
+        assert ha[0] == hb[0]
+        np.testing.assert_array_equal(ha[1], hb[1])
