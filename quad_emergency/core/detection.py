@@ -1315,8 +1315,8 @@ class RotorFailureDetector:
             if (i + 1) in self._motor.dead:          # declared lost: nothing left to flag
                 self._esc_count[i] = 0
                 continue
-            deficit = s * (pred[i] - speeds[i])        # > 0: slower than predicted
-            if deficit > max(floor, c.esc_relative_tolerance * abs(pred[i])):
+            if _k.esc_deficit(s, float(pred[i]), float(speeds[i]), floor,
+                              c.esc_relative_tolerance):
                 self._esc_count[i] += 1
             else:
                 self._esc_count[i] = 0

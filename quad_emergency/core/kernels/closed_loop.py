@@ -33,7 +33,7 @@ import numpy as np
 from . import fault_tolerant as _ft
 from . import nominal as _nominal
 from .detection import MS_RUN, MS_T, MS_W, QUEUE_FULL, ST_ARMED_AT, ST_MAX, ST_T_IMU, \
-    imu_step, motor_advance, motor_command
+    esc_deficit, imu_step, motor_advance, motor_command
 from .jit import njit
 from .plant import EPS_T, TICK_NEXT, add_noise, limit_command, perturb_quaternion, step, \
     ticker_due, turbulent, wind_at
@@ -236,8 +236,8 @@ def _det_telemetry(dvp, dv, ms, queue, esc):
     for i in range(4):
         if ms[MS_RUN + i] == 0.0:
             continue
-        deficit = dv[DV_SPIN + i] * (pred[i] - esc[1 + i])
-        if deficit > max(dv[DV_ESC_FLOOR], dv[DV_ESC_REL] * abs(pred[i])):
+        if esc_deficit(dv[DV_SPIN + i], pred[i], esc[1 + i], dv[DV_ESC_FLOOR],
+                       dv[DV_ESC_REL]):
             counts[i] = dv[DV_COUNT + i] + 1.0
         if counts[i] >= dv[DV_ESC_SAMPLES]:
             return False

@@ -1029,3 +1029,14 @@ def imu_resume(vp, fw, iw, t, gyro, accel):
     if st[ST_NACT] > 0.0 and not held and (armed or st[ST_GAP] != 0.0):
         code |= _evaluate(fw, iw, armed)
     return code
+
+
+@njit
+def esc_deficit(spin, predicted, measured, floor, relative):
+    """Return True if ESC telemetry shows a rotor slower than the motor model predicts.
+
+    The signed deficit ``spin (w_pred - w_meas)`` [rad/s] counts when it exceeds both the
+    noise floor ``floor`` [rad/s] and ``relative |w_pred|`` (one sample; the caller counts
+    consecutive ones against ``esc_samples``).
+    """
+    return spin * (predicted - measured) > max(floor, relative * abs(predicted))
