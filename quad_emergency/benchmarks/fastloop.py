@@ -99,7 +99,15 @@ def measure(quick=False):
             duration=duration, detection=detection, noise=True)
         out[key] = _closed_loop(run_scenario, sc, vehicle, FlightController, base,
                                 1 if quick else 3, {})
+        out[key.replace('_x', '_engine')] = getattr(
+            run_scenario(sc.with_overrides(duration=0.1, failure_time=0.05), vehicle,
+                         controller=FlightController(vehicle, schedules=base.schedules)),
+            'engine', 'bus')
     try:        # the compiled loop (absent before it was built)
+        out['bus_detector_x'] = _closed_loop(
+            run_scenario, load_scenario('failure_at_hover').with_overrides(
+                duration=duration, detection='detector', noise=True),
+            vehicle, FlightController, base, 1 if quick else 3, {'engine': 'bus'})
         compiled = {'engine': 'compiled'}
         sc = load_scenario('failure_at_hover').with_overrides(
             duration=duration, detection='oracle', noise=True)
@@ -220,6 +228,7 @@ ROWS = (
     ('ft_update_us', 'fault-tolerant law (R4 failed), one update (us)', False),
     ('closed_loop_oracle_x', 'closed loop, R4 fails, oracle (x real time)', True),
     ('closed_loop_detector_x', 'closed loop, R4 fails, detector (x real time)', True),
+    ('bus_detector_x', 'the same on the bus, step by step (x real time)', True),
     ('compiled_oracle_x', 'compiled loop, R4 fails at 2 s, oracle (x real time)', True),
     ('compiled_after_x', 'compiled loop after the detection (FT law from t = 0)', True),
     ('many_runs_x', 'many runs, compiled, oracle (simulated s per wall s, 1 core)', True),
@@ -227,6 +236,7 @@ ROWS = (
     ('mission_oracle_setup_s', 'paper mission, oracle: set-up (GVD, schedules, trims; s)',
      False),
     ('mission_detector_loop_s', 'paper mission, detector: loop wall time (s)', False),
+    ('mission_detector_setup_s', 'paper mission, detector: set-up (s)', False),
     ('compile_cold_s', 'first short flight, empty kernel cache (s: compiles)', False),
     ('startup_cached_s', 'the same flight again, kernels cached (s)', False),
 )
@@ -257,8 +267,9 @@ def run(quick=False):
     note = '' if why is None else f'\n\nBaseline: {why}.'
     return (f'Load average during the run: {load}.\n\n{table}{note}\n\n'
             f'Goals: closed loop with the detector armed >= {GOAL_CLOSED:g}x real time: '
-            f'**{"reached" if armed >= GOAL_CLOSED else "NOT reached"}** ({armed:.1f}x: the '
-            f'detector is not in the compiled loop, its graphs run on the bus); after the '
+            f'**{"reached" if armed >= GOAL_CLOSED else "NOT reached"}** ({armed:.1f}x, '
+            f'{now["closed_loop_detector_engine"]} engine; on the bus '
+            f'{now.get("bus_detector_x", float("nan")):.1f}x); after the '
             f'detection >= {GOAL_AFTER:g}x: '
             f'**{"reached" if after >= GOAL_AFTER else "NOT reached"}** ({after:.1f}x); many '
             f'runs >= 800 simulated s per wall s: '
