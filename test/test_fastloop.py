@@ -17,6 +17,18 @@ def _both(scenario, **kwargs):
     return bus, fast
 
 
+#: the mission entries that are decisions and flight figures (the rest are wall times)
+MISSION_KEYS = ('phase', 'declared_at', 'events', 'max_tracking_error',
+                'altitude_loss_before_planning', 'landing_spot', 'path', 'path_length',
+                'flight_plan_duration', 'min_obstacle_clearance')
+
+
+def _same_mission(bus, fast):
+    for key in MISSION_KEYS:
+        assert fast.summary['mission'].get(key) == bus.summary['mission'].get(key), key
+    assert 'altitude_loss_before_planning' in bus.summary['mission']
+
+
 def _same_flight(bus, fast):
     np.testing.assert_array_equal(fast.log, bus.log)
     np.testing.assert_array_equal(fast.setpoints, bus.setpoints)
@@ -46,7 +58,7 @@ def test_the_paper_mission_with_the_oracle_lands_the_same_way(vehicle):
     bus, fast = runs
     assert bus.summary['outcome'] == 'landed' and fast.engine == 'compiled'
     _same_flight(bus, fast)
-    assert fast.summary['mission']['events'] == bus.summary['mission']['events']
+    _same_mission(bus, fast)
 
 
 def test_a_crash_landing_touches_down_at_the_same_instant(vehicle):
@@ -87,7 +99,7 @@ def test_the_paper_mission_with_the_detector_lands_the_same_way(vehicle):
     bus, fast = runs
     assert bus.summary['outcome'] == 'landed' and fast.engine == 'compiled'
     _same_flight(bus, fast)
-    assert fast.summary['mission']['events'] == bus.summary['mission']['events']
+    _same_mission(bus, fast)
 
 
 def test_graphs_outside_the_loop_run_on_the_bus_or_are_refused_by_name(vehicle):

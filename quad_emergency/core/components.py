@@ -518,7 +518,15 @@ class ScenarioSetpointComponent(Component):
         """Return when odometry must reach :meth:`handle` besides the ticks [s] (never)."""
         return math.inf
 
-    def observe(self, odom):
+    def wake_on_spin(self, t):
+        """Return (from [s], |r| [rad/s]) after which a yaw rate must reach :meth:`handle`."""
+        return math.inf, math.inf
+
+    def tracks_altitude(self):
+        """Return True if the lowest altitude of odometry not handled here matters (no)."""
+        return False
+
+    def observe(self, odom, z_min=math.inf):
         """Take note of odometry the compiled loop delivered to the controller only."""
         self.last_t = odom.t
 

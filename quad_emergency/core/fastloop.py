@@ -156,8 +156,11 @@ class FastLoop:
         self.cv = cv
         sp_comp, rec = self.setpoint_comp, self.recorder
         t = self.sim._t
-        self.spv = np.array([sp_comp.next_tick, sp_comp.tick_period, sp_comp.steady_until(t),
-                             0.0, sp_comp.wake_at(t)])
+        self.spv = np.full(_loop.SPV_SIZE, math.inf)
+        self.spv[_loop.SPV_NEXT], self.spv[_loop.SPV_PERIOD] = sp_comp.next_tick, \
+            sp_comp.tick_period
+        self.spv[_loop.SPV_TICKS] = 0.0
+        self._hints(t)
         self.logv = np.array([rec._next_log, rec.log_period, 1.0 if rec.map is None else 0.0,
                               0.0])
         self.cmd_held = np.array(self.sim_comp.command, dtype=float)
@@ -284,6 +287,19 @@ class FastLoop:
                                                           np.array(self.sim_comp.command)), t)
         return out
 
+    def _hints(self, t):
+        """Ask the setpoint source what the loop may skip from time ``t`` [s] on."""
+        comp, spv = self.setpoint_comp, self.spv
+        spv[_loop.SPV_STEADY_UNTIL] = comp.steady_until(t)
+        spv[_loop.SPV_WAKE] = comp.wake_at(t)
+        spv[_loop.SPV_SPIN_AFTER], spv[_loop.SPV_SPIN_RATE] = comp.wake_on_spin(t)
+        spv[_loop.SPV_TRACK_Z] = 1.0 if comp.tracks_altitude() else 0.0
+
+    def _observed(self, odom):
+        """Tell the setpoint source of the odometry the loop kept from it (and its lowest z)."""
+        self.setpoint_comp.observe(odom, float(self.spv[_loop.SPV_Z_MIN]))
+        self.spv[_loop.SPV_Z_MIN] = math.inf
+
     def _flush_log(self):
         n = int(self.logv[_loop.LOG_COUNT])
         if n:
@@ -328,7 +344,7 @@ class FastLoop:
             sim._odom = self._odometry()
             comp._seen[ODOM] = sim._odom.t
             self.ctrl_comp.odom = sim._odom
-            self.setpoint_comp.observe(sim._odom)
+            self._observed(sim._odom)
         comp.command = self.cmd_held.copy()
         comp.command_t = None if math.isnan(cv[_loop.CMD_T]) else float(cv[_loop.CMD_T])
         self.ctrl_comp.next_tick = float(cv[_loop.NEXT_TICK])
@@ -463,6 +479,7 @@ class FastLoop:
         comp.next_tick = spv[_loop.SPV_NEXT]                # after the loop's silent ticks
         bus.counts[SETPOINT] = bus.counts.get(SETPOINT, 0) + int(spv[_loop.SPV_TICKS])
         spv[_loop.SPV_TICKS] = 0.0
+        self._observed(odom)
         out = comp.handle(ODOM, odom, odom.t)
         if faults:
             bus._publish(self.det_comp, faults)
@@ -470,8 +487,7 @@ class FastLoop:
         bus._deliver(odom.t)                     # setpoint, state, requests (slow: delayed)
         self._set_setpoint(self.cv, self.ctrl_comp.setpoint)
         spv[_loop.SPV_NEXT] = comp.next_tick
-        spv[_loop.SPV_STEADY_UNTIL] = comp.steady_until(odom.t)
-        spv[_loop.SPV_WAKE] = comp.wake_at(odom.t)
+        self._hints(odom.t)
 
 
 __all__ = ['CHUNK', 'FastLoop', 'unsupported']

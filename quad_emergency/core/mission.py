@@ -281,21 +281,50 @@ class GuidanceComponent(Component):
         return self.config.setpoint_period
 
     def needs_every_odometry(self):
-        """Return True while every odometry sample matters (STABILIZE watches the spin-up)."""
-        return self.phase == STABILIZE
+        """Return True while every odometry sample matters (never: see :meth:`wake_on_spin`)."""
+        return False
 
     def wake_at(self, t):
         """Return when odometry must reach :meth:`handle` besides the ticks [s].
 
-        The end of the flight plan in FOLLOW and DESCEND (the switch to TOUCHDOWN), else never.
+        The end of the flight plan in FOLLOW and DESCEND (the switch to TOUCHDOWN). In
+        STABILIZE (a little early: :meth:`_ready` compares differences): ``hold_max`` after the
+        declaration once an answer (path or refusal) is in, else the answer timeout (nothing
+        happens before it without an answer); from then on every sample decides.
         """
         if self.phase in (FOLLOW, DESCEND):
             return self.path.t0 + self.path.duration
+        if self.phase == STABILIZE:
+            if self.path_points is not None or self.failure is not None:
+                return self.declared_at + self.config.hold_max - 1e-6
+            return self.request.t + self.config.answer_timeout - 1e-6
         return math.inf
 
-    def observe(self, odom):
-        """Take note of odometry the compiled loop delivered to the controller only."""
+    def wake_on_spin(self, t):
+        """Return (from [s], |r| [rad/s]) after which the spin-up may make the guidance act.
+
+        In STABILIZE with an answer in: from ``hold_min`` after the declaration, ``|r|`` at
+        ``spin_fraction`` of the trim's (both a little early); else never.
+        """
+        trim = self.trim
+        if self.phase != STABILIZE or (self.path_points is None and self.failure is None) or \
+                trim is None or not trim.feasible or not math.isfinite(trim.yaw_rate):
+            return math.inf, math.inf
+        return (self.declared_at + self.config.hold_min - 1e-6,
+                self.config.spin_fraction * abs(trim.yaw_rate) * (1.0 - 1e-9))
+
+    def tracks_altitude(self):
+        """Return True in STABILIZE: the lowest altitude before the path is flown is reported."""
+        return self.phase == STABILIZE
+
+    def observe(self, odom, z_min=math.inf):
+        """Take note of odometry the compiled loop delivered to the controller only.
+
+        ``z_min`` [m] is the lowest altitude among those samples (STABILIZE records it).
+        """
         self.odom = odom
+        if self.phase == STABILIZE:
+            self.stabilize_z_min = min(self.stabilize_z_min, float(z_min))
 
     def steady_until(self, t):
         """Return the time [s] up to which the setpoint stays the hold position, at rest.

@@ -71,6 +71,10 @@ CMD_T = 12            # [s] stamp of the newest command; NaN: none
 CTRL_SIZE = 13
 # setpoint source ``spv``: its tick on odometry stamps, and how long its output stays put
 SPV_NEXT, SPV_PERIOD, SPV_STEADY_UNTIL, SPV_TICKS, SPV_WAKE = range(5)
+# ... and a spin-up watch: wake from SPV_SPIN_AFTER [s] once |r| >= SPV_SPIN_RATE [rad/s];
+# with SPV_TRACK_Z the lowest odometry altitude [m] the source has not seen is SPV_Z_MIN
+SPV_SPIN_AFTER, SPV_SPIN_RATE, SPV_TRACK_Z, SPV_Z_MIN = range(5, 9)
+SPV_SIZE = 9
 # recorder ``logv``: its log tick, whether rows are logged here (no map to check), rows logged
 LOG_NEXT, LOG_PERIOD, LOG_HERE, LOG_COUNT = range(4)
 # the detector node ``dv`` (DetectorComponent and what RotorFailureDetector keeps in Python)
@@ -363,8 +367,11 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
                     silent = True               # the same setpoint, stamped after the law
                 else:
                     stop |= STOP_SETPOINT
-            if odom[0] >= spv[SPV_WAKE] - EPS_T:
+            spun = odom[0] >= spv[SPV_SPIN_AFTER] - EPS_T and abs(odom[13]) >= spv[SPV_SPIN_RATE]
+            if odom[0] >= spv[SPV_WAKE] - EPS_T or spun:
                 stop |= STOP_SETPOINT
+            if spv[SPV_TRACK_Z] != 0.0:
+                spv[SPV_Z_MIN] = min(spv[SPV_Z_MIN], odom[3])
             if not _control(vp, cv, odom, cmd_held, fc_command, n_cfg, n_state, n_diag,
                             f_cfg, f_table, f_state, f_diag, motor):
                 return stop | STOP_COMMAND, taken
