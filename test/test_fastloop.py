@@ -51,9 +51,10 @@ def test_the_compiled_loop_flies_the_bus_flight_to_the_last_bit(vehicle, name, o
     assert fast.summary['sim_time'] == bus.summary['sim_time'] > 2.9
 
 
-def test_the_paper_mission_with_the_oracle_lands_the_same_way(vehicle):
+@pytest.mark.parametrize('detection', ['oracle', 'detector'])
+def test_the_paper_mission_lands_the_same_way(vehicle, detection):
     from quad_emergency.core.mission import run_mission
-    runs = [run_mission(vehicle=vehicle, detection='oracle', noise=True, seed=2,
+    runs = [run_mission(vehicle=vehicle, detection=detection, noise=True, seed=2,
                         slow_latency=0.05, engine=engine)[0] for engine in ('bus', 'compiled')]
     bus, fast = runs
     assert bus.summary['outcome'] == 'landed' and fast.engine == 'compiled'
@@ -90,16 +91,6 @@ def test_a_detector_watching_a_nominal_hover_flies_the_same(vehicle, declare):
             for engine in ('bus', 'compiled')]
     assert [r.engine for r in runs] == ['bus', 'compiled']
     _same_flight(*runs)
-
-
-def test_the_paper_mission_with_the_detector_lands_the_same_way(vehicle):
-    from quad_emergency.core.mission import run_mission
-    runs = [run_mission(vehicle=vehicle, detection='detector', noise=True, seed=2,
-                        slow_latency=0.05, engine=engine)[0] for engine in ('bus', 'compiled')]
-    bus, fast = runs
-    assert bus.summary['outcome'] == 'landed' and fast.engine == 'compiled'
-    _same_flight(bus, fast)
-    _same_mission(bus, fast)
 
 
 def test_graphs_outside_the_loop_run_on_the_bus_or_are_refused_by_name(vehicle):

@@ -43,10 +43,6 @@ def per_call(fn, n, repeat):
     return statistics.median(samples), min(samples)
 
 
-def _per_call(fn, n, repeat):
-    return per_call(fn, n, repeat)[0]
-
-
 def measure(quick=False):
     """Return {case: microseconds per call, or x real time} for the code on the import path."""
     import numpy as np
@@ -67,31 +63,31 @@ def measure(quick=False):
     sim.step(hover)
     n, repeat = (300, 5) if quick else (2000, 11)
     out = {'package': os.path.dirname(quad_emergency.__file__)}
-    out['rk4_us'] = 1e6 * _per_call(lambda: model.rk4(s2, 1e-3, c2), n, repeat)
+    out['rk4_us'] = 1e6 * per_call(lambda: model.rk4(s2, 1e-3, c2), n, repeat)[0]
 
     def step_and_read():
         sim.step(hover)
         sim.imu()
         sim.odometry()
         sim.esc_telemetry()
-    out['sim_step_us'] = 1e6 * _per_call(lambda: sim.step(hover), n, repeat)
-    out['sim_step_read_us'] = 1e6 * _per_call(step_and_read, n, repeat)
+    out['sim_step_us'] = 1e6 * per_call(lambda: sim.step(hover), n, repeat)[0]
+    out['sim_step_read_us'] = 1e6 * per_call(step_and_read, n, repeat)[0]
 
     base = FlightController(vehicle)
     setpoint = np.array([0.0, 0.0, 50.0])
     clock = itertools.count()           # a new time each call: the laws integrate over dt
     odom = sim.odometry()
     nominal = FlightController(vehicle, schedules=base.schedules).nominal
-    out['nominal_update_us'] = 1e6 * _per_call(
-        lambda: nominal.update(0.002 * next(clock), odom, setpoint), n, repeat)
+    out['nominal_update_us'] = 1e6 * per_call(
+        lambda: nominal.update(0.002 * next(clock), odom, setpoint), n, repeat)[0]
     spun = Simulator(vehicle, SimConfig(), x2)
     spun.step(c2)
     odom_spin = spun.odometry()
     flight = FlightController(vehicle, schedules=base.schedules)
     flight.declare_failure((4,), 0.0)
     law = flight.fault_tolerant
-    out['ft_update_us'] = 1e6 * _per_call(
-        lambda: law.update(0.002 * next(clock), odom_spin, setpoint), n, repeat)
+    out['ft_update_us'] = 1e6 * per_call(
+        lambda: law.update(0.002 * next(clock), odom_spin, setpoint), n, repeat)[0]
     duration = 4.0 if quick else 10.0
     for key, detection in (('closed_loop_oracle_x', 'oracle'),
                            ('closed_loop_detector_x', 'detector')):

@@ -20,9 +20,6 @@ TITLE = 'Simulator real-time factor'
 GOAL = 50.0     # x real time at 1 kHz with the controller in the loop (issue 3)
 
 
-_per_call = per_call
-
-
 class _TimedController:
     """Wrap a controller and accumulate the wall time spent in its ``update``."""
 
@@ -57,7 +54,7 @@ def run(quick=False):
     rows = []
 
     def add(label, fn, calls=n):
-        med, lo = _per_call(fn, calls, repeat)
+        med, lo = per_call(fn, calls, repeat)
         rows.append((label, f'{med * 1e6:.1f}', f'{lo * 1e6:.1f}',
                      f'{1e-3 / med:.0f}' if 'step' in label or 'RK4' in label else ''))
         minima[label] = lo
@@ -94,18 +91,18 @@ def run(quick=False):
             ('failure_at_hover', 'R4 fails at 2 s in hover, oracle', 'oracle'),
             ('failure_at_hover', 'R4 fails at 2 s in hover, detector', 'detector')):
         sc = load_scenario(name).with_overrides(duration=duration, detection=detection)
-        rtf, ctrl_share, per_call = [], [], []
+        rtf, ctrl_share, per_update = [], [], []
         for _ in range(runs):
             ctrl = _TimedController(FlightController(vehicle, schedules=base.schedules))
             res = run_scenario(sc, vehicle, controller=ctrl, engine='bus')
             wall = res.summary['wall_time']
             rtf.append(res.summary['real_time_factor'])
             ctrl_share.append(ctrl.seconds / wall)
-            per_call.append(ctrl.seconds / ctrl.calls)
+            per_update.append(ctrl.seconds / ctrl.calls)
         med_rtf = statistics.median(rtf)
         closed.append((f'{label}, {duration:g} s, {runs} run(s)', f'{med_rtf:.1f}',
                        f'{max(rtf):.1f}', f'{1e6 / (med_rtf * 1e3):.1f}',
-                       f'{statistics.median(per_call) * 1e6:.0f}',
+                       f'{statistics.median(per_update) * 1e6:.0f}',
                        f'{100 * statistics.median(ctrl_share):.0f} %',
                        f'{statistics.median(rtf) / (1 - statistics.median(ctrl_share)):.0f}'))
     closed_table = md_table(('closed loop (controller 500 Hz, sim 1 kHz)', 'x real time',
