@@ -238,21 +238,25 @@ def test_every_contract_topic_has_a_converter_and_a_qos_profile():
 
 def test_stamp_check_rejects_stale_streams_and_the_far_future_only():
     check = convert.StampCheck(max_age=1.0, max_lead=0.5)
-    odom = to_msg(topics.ODOM, odometry_at(10.0))
-    check.check(topics.ODOM, odom, None)
-    check.accepted(topics.ODOM, odom)
-    check.check(topics.ODOM, to_msg(topics.ODOM, odometry_at(9.0)), 10.0)     # 1 s: still ok
+
+    def stamp(topic, sample):
+        return convert.StampCheck.stamp(to_msg(topic, sample))
+
+    check.check(topics.ODOM, stamp(topics.ODOM, odometry_at(10.0)), None)
+    check.accepted(topics.ODOM, stamp(topics.ODOM, odometry_at(10.0)))
+    check.check(topics.ODOM, stamp(topics.ODOM, odometry_at(9.0)), 10.0)     # 1 s: still ok
     with pytest.raises(convert.MessageError, match=r'/quad/odom: header.stamp = 8.99.*before '
                                                    r'the newest'):
-        check.check(topics.ODOM, to_msg(topics.ODOM, odometry_at(8.99)), 10.0)
+        check.check(topics.ODOM, stamp(topics.ODOM, odometry_at(8.99)), 10.0)
     with pytest.raises(convert.MessageError, match=r"after the receiver's clock"):
-        check.check(topics.ODOM, to_msg(topics.ODOM, odometry_at(10.6)), 10.0)
-    check.check(topics.ODOM, to_msg(topics.ODOM, odometry_at(10.6)), None)    # no clock yet
-    request = to_msg(topics.PLAN_REQUEST, signals.PlanRequest(20.0, np.zeros(3)))
-    check.accepted(topics.PLAN_REQUEST, request)
-    old = to_msg(topics.PLAN_REQUEST, signals.PlanRequest(1.0, np.zeros(3)))
+        check.check(topics.ODOM, stamp(topics.ODOM, odometry_at(10.6)), 10.0)
+    check.check(topics.ODOM, stamp(topics.ODOM, odometry_at(10.6)), None)    # no clock yet
+    check.accepted(topics.PLAN_REQUEST,
+                   stamp(topics.PLAN_REQUEST, signals.PlanRequest(20.0, np.zeros(3))))
+    old = stamp(topics.PLAN_REQUEST, signals.PlanRequest(1.0, np.zeros(3)))
     check.check(topics.PLAN_REQUEST, old, 30.0)          # latched: the stamp names the event
-    check.check(topics.STATE, to_msg(topics.STATE, SAMPLES[topics.STATE]), 0.0)   # no header
+    assert stamp(topics.STATE, SAMPLES[topics.STATE]) is None                # no header
+    check.check(topics.STATE, None, 0.0)
     assert isinstance(convert.MessageError('t', 'f', 1, 'p'), signals.InvalidSample)
 
 

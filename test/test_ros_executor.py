@@ -92,3 +92,85 @@ def test_a_node_refuses_a_client(context):
         executor.spin_once(timeout_sec=0.0)
     executor.shutdown()
     node.destroy_node()
+
+
+def _matched(publisher, count=1, timeout=10.0):
+    deadline = time.monotonic() + timeout
+    while publisher.get_subscription_count() < count:
+        assert time.monotonic() < deadline, 'no match'
+        time.sleep(0.01)
+
+
+def test_entities_created_or_destroyed_while_spinning_are_taken_into_account(context):
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile
+    from std_msgs.msg import Int32
+    from quad_emergency.ros.executor import DrainingExecutor
+    node = Node('changing', context=context)
+    pub_node = Node('feeder', context=context)
+    first, second = [], []
+    sub = node.create_subscription(Int32, '/a', lambda m: first.append(m.data),
+                                   QoSProfile(depth=10))
+    pub = pub_node.create_publisher(Int32, '/a', QoSProfile(depth=10))
+    _matched(pub)
+    executor = DrainingExecutor(context=context)
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+
+    def wait_until(predicate, what):
+        deadline = time.monotonic() + 10.0
+        while not predicate():
+            assert time.monotonic() < deadline, what
+            time.sleep(0.01)
+
+    pub.publish(Int32(data=1))
+    wait_until(lambda: first == [1], 'the first subscription got nothing')
+    node.destroy_subscription(sub)                  # the executor re-gathers on the wake
+    later = node.create_subscription(Int32, '/a', lambda m: second.append(m.data),
+                                     QoSProfile(depth=10))
+    _matched(pub)
+    wait_until(lambda: later.handle.pointer in executor._sub_by_pointer, 'not re-gathered')
+    pub.publish(Int32(data=2))
+    wait_until(lambda: second == [2], 'a subscription created while spinning got nothing')
+    assert first == [1]                              # the destroyed one is no longer served
+    executor.shutdown()
+    spinner.join(5.0)
+    node.destroy_node()
+    pub_node.destroy_node()
+
+
+def test_parameter_services_answer_within_the_housekeeping_period(context):
+    from rcl_interfaces.srv import GetParameters
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from quad_emergency.ros.executor import DrainingExecutor
+    node = Node('served', context=context)
+    node.declare_parameter('answer', 42)
+    asker = Node('asker', context=context)
+    client = asker.create_client(GetParameters, '/served/get_parameters')
+    executor = DrainingExecutor(context=context, housekeeping_period=0.2)
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    assert client.wait_for_service(timeout_sec=10.0)
+    asking = SingleThreadedExecutor(context=context)
+    asking.add_node(asker)
+    for _ in range(3):
+        began = time.monotonic()
+        future = client.call_async(GetParameters.Request(names=['answer']))
+        asking.spin_until_future_complete(future, timeout_sec=10.0)
+        assert future.done(), 'the parameter service did not answer'
+        assert future.result().values[0].integer_value == 42
+        assert time.monotonic() - began < 5.0
+    executor.shutdown()
+    spinner.join(5.0)
+    asking.shutdown()
+    asker.destroy_node()
+    node.destroy_node()
+
+
+def test_housekeeping_period_must_be_positive(context):
+    from quad_emergency.ros.executor import DrainingExecutor
+    with pytest.raises(ValueError, match='housekeeping_period must be > 0 s, got 0'):
+        DrainingExecutor(context=context, housekeeping_period=0)

@@ -38,9 +38,12 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core import signals, topics
 from ..core.rotation import quat_to_rotmat
+from . import cdr
 
 #: Joint names of the four rotors in sensor_msgs/JointState, rotor i at index i - 1.
 ROTOR_NAMES = ('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4')
+_ROTOR_NAME_LIST = list(ROTOR_NAMES)
+cdr.joint_state_layout('', ROTOR_NAMES)
 #: Largest accepted | |q| - 1 | of a quaternion in a message.
 QUAT_NORM_TOLERANCE = 1e-3
 #: DiagnosticStatus names of the FaultStatus and TrimStatus arrays.
@@ -73,8 +76,8 @@ DEFAULT_FRAMES = Frames()
 
 # -- time ------------------------------------------------------------------------------------
 
-def time_to_msg(t):
-    """Return the builtin_interfaces/Time of ``t`` [s], rounded to the nearest nanosecond."""
+def stamp_parts(t):
+    """Return (sec, nanosec) of ``t`` [s], rounded to the nearest nanosecond."""
     t = float(t)
     if not math.isfinite(t):
         raise ValueError(f'cannot stamp a message with t = {t!r}')
@@ -82,12 +85,23 @@ def time_to_msg(t):
     nanosec = round((t - sec) * _NS)   # t - floor(t) is exact
     if nanosec == _NS:
         sec, nanosec = sec + 1, 0
-    return Time(sec=int(sec), nanosec=int(nanosec))
+    return int(sec), int(nanosec)
+
+
+def time_to_msg(t):
+    """Return the builtin_interfaces/Time of ``t`` [s], rounded to the nearest nanosecond."""
+    sec, nanosec = stamp_parts(t)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def seconds(sec, nanosec):
+    """Return the seconds [s] of a stamp (the double nearest sec + ns)."""
+    return (sec * _NS + nanosec) / _NS   # one rounding: exact int / 1e9
 
 
 def time_from_msg(stamp):
     """Return the seconds [s] of a builtin_interfaces/Time (the double nearest sec + ns)."""
-    return (stamp.sec * _NS + stamp.nanosec) / _NS   # one rounding: exact int / 1e9
+    return seconds(stamp.sec, stamp.nanosec)
 
 
 def clock_to_msg(t):
@@ -98,6 +112,16 @@ def clock_to_msg(t):
 def clock_from_msg(msg, topic=topics.CLOCK):
     """Return the time [s] a rosgraph_msgs/Clock carries."""
     return _Reader(topic).stamp('clock', msg.clock)
+
+
+def clock_to_wire(t):
+    """Return the CDR bytes of the rosgraph_msgs/Clock of ``t`` [s] (see :mod:`.cdr`)."""
+    return cdr.write_clock(*stamp_parts(t))
+
+
+def clock_from_wire(data, topic=topics.CLOCK):
+    """Return the time [s] of a rosgraph_msgs/Clock in CDR bytes."""
+    return _Reader(topic).stamp_parts('clock', *_read(topic, cdr.read_clock, data))
 
 
 # -- validation ------------------------------------------------------------------------------
@@ -118,39 +142,58 @@ class _Reader:
         return value
 
     def vector(self, field, values, finite=True):
-        out = np.array([float(v) for v in values], dtype=float)
-        if finite and not np.all(np.isfinite(out)):
-            self.fail(field, out.tolist(), 'must be finite')
-        return out
+        if finite and not all(map(math.isfinite, values)):   # Python floats: cheaper than numpy
+            self.fail(field, [float(v) for v in values], 'must be finite')
+        return np.array(values, dtype=float)
 
     def xyz(self, field, v):
         return self.vector(field, (v.x, v.y, v.z))
 
     def quat_wxyz(self, field, q):
-        out = self.vector(field, (q.w, q.x, q.y, q.z))
-        norm = float(np.linalg.norm(out))
+        return self.quat_xyzw(field, (q.x, q.y, q.z, q.w))
+
+    def quat_xyzw(self, field, xyzw):
+        """Return the unit quaternion (w, x, y, z) of message components (x, y, z, w)."""
+        x, y, z, w = xyzw
+        out = self.vector(field, (w, x, y, z))
+        norm = math.sqrt(w * w + x * x + y * y + z * z)
         if abs(norm - 1.0) > QUAT_NORM_TOLERANCE:
-            self.fail(field, [q.x, q.y, q.z, q.w],
+            self.fail(field, [x, y, z, w],
                       f'not a unit quaternion (|q| = {norm:.6g}, order x, y, z, w)')
         return out
 
     def stamp(self, field, stamp):
-        if not 0 <= stamp.nanosec < _NS:
-            self.fail(f'{field}.nanosec', stamp.nanosec, f'must be in [0, {_NS})')
-        return time_from_msg(stamp)
+        return self.stamp_parts(field, stamp.sec, stamp.nanosec)
+
+    def stamp_parts(self, field, sec, nanosec):
+        if not 0 <= nanosec < _NS:
+            self.fail(f'{field}.nanosec', nanosec, f'must be in [0, {_NS})')
+        return seconds(sec, nanosec)
 
     def frame(self, field, got, expected):
         if got != expected:
             self.fail(field, got, f'expected frame {expected!r}, got {got!r}')
 
     def header(self, header, expected_frame):
+        return self.header_parts(header.stamp.sec, header.stamp.nanosec, header.frame_id,
+                                 expected_frame)
+
+    def header_parts(self, sec, nanosec, frame_id, expected_frame):
         if expected_frame:
-            self.frame('header.frame_id', header.frame_id, expected_frame)
-        return self.stamp('header.stamp', header.stamp)
+            self.frame('header.frame_id', frame_id, expected_frame)
+        return self.stamp_parts('header.stamp', sec, nanosec)
 
     def count(self, field, items, expected):
         if len(items) != expected:
             self.fail(field, f'{len(items)} items', f'expected exactly {expected}')
+
+
+def _read(topic, reader, data):
+    """Return ``reader(data)`` (a :mod:`.cdr` reader); a malformed buffer is a MessageError."""
+    try:
+        return reader(data)
+    except cdr.CdrError as exc:
+        raise MessageError(topic, 'message', f'{len(data)} bytes', str(exc)) from None
 
 
 class StampCheck:
@@ -163,8 +206,9 @@ class StampCheck:
     * the future: any stamped message more than ``max_lead`` [s] after the receiver's clock
       ``t`` (None: the clock does not run yet, as with ``use_sim_time`` before /clock).
 
-    0 disables a check. Call :meth:`check` before acting on a message and :meth:`accepted`
-    once it is taken.
+    0 disables a check. Call :meth:`check` with the message's stamp (:meth:`stamp` of a
+    message; the sample's ``t`` for CDR bytes of a raw topic, whose samples are stamped with
+    their header) before acting on it, and :meth:`accepted` once it is taken.
     """
 
     max_age = 1.0       # [s] default
@@ -180,9 +224,8 @@ class StampCheck:
         header = getattr(msg, 'header', None)
         return None if header is None else time_from_msg(header.stamp)
 
-    def check(self, topic_name, msg, t):
-        """Raise :class:`MessageError` if ``msg``'s stamp is stale or ahead of clock ``t`` [s]."""
-        stamp = self.stamp(msg)
+    def check(self, topic_name, stamp, t):
+        """Raise :class:`MessageError` if ``stamp`` [s] (None: none) is stale or ahead of ``t``."""
         if stamp is None:
             return
         if self.max_lead and t is not None and stamp > t + self.max_lead:
@@ -196,11 +239,18 @@ class StampCheck:
                                f'{newest - stamp:.3f} s before the newest on the topic '
                                f'({newest:.3f} s; max_stamp_age {self.max_age:g} s)')
 
-    def accepted(self, topic_name, msg):
-        """Record the stamp of a message that was taken."""
-        stamp = self.stamp(msg)
+    def accepted(self, topic_name, stamp):
+        """Record the stamp [s] (None: none) of a message that was taken."""
         if stamp is not None and stamp > self.newest.get(topic_name, -math.inf):
             self.newest[topic_name] = stamp
+
+
+def _floats(values, n):
+    """Return ``values`` as a tuple of ``n`` Python floats (ValueError naming a wrong length)."""
+    out = tuple(map(float, values))
+    if len(out) != n:
+        raise ValueError(f'expected {n} values, got {len(out)}')
+    return out
 
 
 def _vector3(values):
@@ -239,12 +289,28 @@ def imu_to_msg(sample, frames=DEFAULT_FRAMES):
     return msg
 
 
+def imu_to_wire(sample, frames=DEFAULT_FRAMES):
+    """Return the CDR bytes of :func:`imu_to_msg` (see :mod:`.cdr`)."""
+    return cdr.write_imu(*stamp_parts(sample.t), frames.base, _floats(sample.gyro_b, 3),
+                         _floats(sample.accel_b, 3))
+
+
+def _imu_sample(r, frames, sec, nanosec, frame_id, gyro, accel):
+    t = r.header_parts(sec, nanosec, frame_id, frames.base)
+    return signals.ImuSample(t=t, gyro_b=r.vector('angular_velocity', gyro),
+                             accel_b=r.vector('linear_acceleration', accel))
+
+
 def imu_from_msg(msg, frames=DEFAULT_FRAMES, topic=topics.IMU):
     """Return the ImuSample of a sensor_msgs/Imu in ``frames.base`` (REP-145 specific force)."""
-    r = _Reader(topic)
-    t = r.header(msg.header, frames.base)
-    return signals.ImuSample(t=t, gyro_b=r.xyz('angular_velocity', msg.angular_velocity),
-                             accel_b=r.xyz('linear_acceleration', msg.linear_acceleration))
+    h, w, a = msg.header, msg.angular_velocity, msg.linear_acceleration
+    return _imu_sample(_Reader(topic), frames, h.stamp.sec, h.stamp.nanosec, h.frame_id,
+                       (w.x, w.y, w.z), (a.x, a.y, a.z))
+
+
+def imu_from_wire(data, frames=DEFAULT_FRAMES, topic=topics.IMU):
+    """Return the ImuSample of a sensor_msgs/Imu in CDR bytes (checks of :func:`imu_from_msg`)."""
+    return _imu_sample(_Reader(topic), frames, *_read(topic, cdr.read_imu, data))
 
 
 def odometry_to_msg(sample, frames=DEFAULT_FRAMES):
@@ -256,17 +322,39 @@ def odometry_to_msg(sample, frames=DEFAULT_FRAMES):
     return msg
 
 
+def odometry_to_wire(sample, frames=DEFAULT_FRAMES):
+    """Return the CDR bytes of :func:`odometry_to_msg` (see :mod:`.cdr`)."""
+    w, x, y, z = _floats(sample.quat_wxyz, 4)
+    vel_b = quat_to_rotmat(sample.quat_wxyz).T @ np.asarray(sample.vel_w, dtype=float)
+    return cdr.write_odometry(*stamp_parts(sample.t), frames.map, frames.base,
+                              _floats(sample.pos_w, 3), (x, y, z, w), _floats(vel_b, 3),
+                              _floats(sample.omega_b, 3))
+
+
+def _odometry_sample(r, frames, sec, nanosec, frame_id, child, position, q_xyzw, linear,
+                     angular):
+    t = r.header_parts(sec, nanosec, frame_id, frames.map)
+    r.frame('child_frame_id', child, frames.base)
+    quat_wxyz = r.quat_xyzw('pose.pose.orientation', q_xyzw)
+    vel_b = r.vector('twist.twist.linear', linear)
+    return signals.OdometrySample(
+        t=t, pos_w=r.vector('pose.pose.position', position),
+        vel_w=quat_to_rotmat(quat_wxyz) @ vel_b, quat_wxyz=quat_wxyz,
+        omega_b=r.vector('twist.twist.angular', angular))
+
+
 def odometry_from_msg(msg, frames=DEFAULT_FRAMES, topic=topics.ODOM):
     """Return the OdometrySample of a nav_msgs/Odometry (vel_w = R twist.linear)."""
-    r = _Reader(topic)
-    t = r.header(msg.header, frames.map)
-    r.frame('child_frame_id', msg.child_frame_id, frames.base)
-    quat_wxyz = r.quat_wxyz('pose.pose.orientation', msg.pose.pose.orientation)
-    vel_b = r.xyz('twist.twist.linear', msg.twist.twist.linear)
-    return signals.OdometrySample(
-        t=t, pos_w=r.xyz('pose.pose.position', msg.pose.pose.position),
-        vel_w=quat_to_rotmat(quat_wxyz) @ vel_b, quat_wxyz=quat_wxyz,
-        omega_b=r.xyz('twist.twist.angular', msg.twist.twist.angular))
+    h, pose, twist = msg.header, msg.pose.pose, msg.twist.twist
+    p, q, v, w = pose.position, pose.orientation, twist.linear, twist.angular
+    return _odometry_sample(_Reader(topic), frames, h.stamp.sec, h.stamp.nanosec, h.frame_id,
+                            msg.child_frame_id, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w),
+                            (v.x, v.y, v.z), (w.x, w.y, w.z))
+
+
+def odometry_from_wire(data, frames=DEFAULT_FRAMES, topic=topics.ODOM):
+    """Return the OdometrySample of a nav_msgs/Odometry in CDR bytes."""
+    return _odometry_sample(_Reader(topic), frames, *_read(topic, cdr.read_odometry, data))
 
 
 def rotor_speeds_to_msg(sample):
@@ -277,11 +365,16 @@ def rotor_speeds_to_msg(sample):
     return _header(JointState(name=list(ROTOR_NAMES), velocity=speeds), sample.t, '')
 
 
-def rotor_speeds_from_msg(msg, topic=topics.ROTOR_SPEEDS):
-    """Return the RotorSpeeds of a JointState naming rotor_1..rotor_4 once each, any order."""
-    r = _Reader(topic)
-    t = r.header(msg.header, '')
-    names = list(msg.name)
+def rotor_speeds_to_wire(sample):
+    """Return the CDR bytes of :func:`rotor_speeds_to_msg` (see :mod:`.cdr`)."""
+    speeds = tuple(map(float, sample.speeds))
+    if len(speeds) != len(ROTOR_NAMES):
+        raise ValueError(f'expected {len(ROTOR_NAMES)} rotor speeds, got {len(speeds)}')
+    return cdr.write_joint_state(*stamp_parts(sample.t), '', ROTOR_NAMES, speeds)
+
+
+def _rotor_speeds_sample(r, sec, nanosec, frame_id, names, velocity):
+    t = r.header_parts(sec, nanosec, frame_id, '')
     unknown = [n for n in names if n not in ROTOR_NAMES]
     if unknown:
         r.fail('name', unknown, f'unknown joint name(s); expected {", ".join(ROTOR_NAMES)}')
@@ -289,9 +382,24 @@ def rotor_speeds_from_msg(msg, topic=topics.ROTOR_SPEEDS):
     if duplicates:
         r.fail('name', duplicates, 'duplicate joint name(s)')
     r.count('name', names, len(ROTOR_NAMES))
-    r.count('velocity', msg.velocity, len(ROTOR_NAMES))
-    velocity = r.vector('velocity', msg.velocity)
-    return signals.RotorSpeeds(t=t, speeds=velocity[[names.index(n) for n in ROTOR_NAMES]])
+    r.count('velocity', velocity, len(ROTOR_NAMES))
+    velocity = r.vector('velocity', velocity)
+    if names != _ROTOR_NAME_LIST:
+        velocity = velocity[[names.index(n) for n in ROTOR_NAMES]]
+    return signals.RotorSpeeds(t=t, speeds=velocity)
+
+
+def rotor_speeds_from_msg(msg, topic=topics.ROTOR_SPEEDS):
+    """Return the RotorSpeeds of a JointState naming rotor_1..rotor_4 once each, any order."""
+    h = msg.header
+    return _rotor_speeds_sample(_Reader(topic), h.stamp.sec, h.stamp.nanosec, h.frame_id,
+                                list(msg.name), msg.velocity)
+
+
+def rotor_speeds_from_wire(data, topic=topics.ROTOR_SPEEDS):
+    """Return the RotorSpeeds of a sensor_msgs/JointState in CDR bytes."""
+    sec, nanosec, frame_id, names, _, velocity, _ = _read(topic, cdr.read_joint_state, data)
+    return _rotor_speeds_sample(_Reader(topic), sec, nanosec, frame_id, names, velocity)
 
 
 def battery_to_msg(sample):
@@ -678,21 +786,28 @@ class Converter:
     """How one contract topic converts: message class and the two directions.
 
     ``to_msg(sample, frames, t)`` and ``from_msg(msg, frames, t)``; ``t`` [s] stamps samples
-    without a time (maps) and is the receive time of messages that carry none.
+    without a time (maps) and is the receive time of messages that carry none. The high-rate
+    topics also have ``to_wire(sample, frames, t)`` -> CDR bytes and ``from_wire(data, frames,
+    t)`` (:mod:`.cdr`): the nodes publish and subscribe those raw (:func:`encode`,
+    :func:`decode`, :func:`takes_raw`); the message path stays for everyone else.
     """
 
     msg_type: type
     to_msg: object
     from_msg: object
+    to_wire: object = None
+    from_wire: object = None
 
 
 def _converters():
     T = topics
     table = {
         T.CLOCK: Converter(Clock, lambda s, f, t: clock_to_msg(s),
-                           lambda m, f, t: clock_from_msg(m)),
+                           lambda m, f, t: clock_from_msg(m),
+                           lambda s, f, t: clock_to_wire(s), lambda d, f, t: clock_from_wire(d)),
         T.IMU: Converter(Imu, lambda s, f, t: imu_to_msg(s, f),
-                         lambda m, f, t: imu_from_msg(m, f)),
+                         lambda m, f, t: imu_from_msg(m, f),
+                         lambda s, f, t: imu_to_wire(s, f), lambda d, f, t: imu_from_wire(d, f)),
         T.BATTERY: Converter(BatteryState, lambda s, f, t: battery_to_msg(s),
                              lambda m, f, t: battery_from_msg(m)),
         T.SETPOINT: Converter(MultiDOFJointTrajectory, lambda s, f, t: setpoint_to_msg(s, f),
@@ -721,10 +836,14 @@ def _converters():
     # Topics sharing a type differ in the topic their errors name.
     for name in (T.ODOM, T.TRUTH):
         table[name] = Converter(Odometry, lambda s, f, t: odometry_to_msg(s, f),
-                                lambda m, f, t, n=name: odometry_from_msg(m, f, topic=n))
+                                lambda m, f, t, n=name: odometry_from_msg(m, f, topic=n),
+                                lambda s, f, t: odometry_to_wire(s, f),
+                                lambda d, f, t, n=name: odometry_from_wire(d, f, topic=n))
     for name in (T.ROTOR_SPEEDS, T.ROTOR_COMMAND, T.TRUTH_ROTORS):
         table[name] = Converter(JointState, lambda s, f, t: rotor_speeds_to_msg(s),
-                                lambda m, f, t, n=name: rotor_speeds_from_msg(m, topic=n))
+                                lambda m, f, t, n=name: rotor_speeds_from_msg(m, topic=n),
+                                lambda s, f, t: rotor_speeds_to_wire(s),
+                                lambda d, f, t, n=name: rotor_speeds_from_wire(d, topic=n))
     return table
 
 
@@ -765,3 +884,31 @@ def from_msg(topic_name, msg, frames=DEFAULT_FRAMES, t=0.0):
         For the publish-only map topics.
     """
     return converter(topic_name).from_msg(msg, frames, t)
+
+
+def takes_raw(topic_name):
+    """True if the nodes publish and subscribe ``topic_name`` as CDR bytes (``raw=True``)."""
+    return converter(topic_name).from_wire is not None
+
+
+def encode(topic_name, sample, frames=DEFAULT_FRAMES, t=0.0):
+    """Return what a node publishes for ``sample``: CDR bytes on a raw topic, else a message."""
+    c = converter(topic_name)
+    return (c.to_wire or c.to_msg)(sample, frames, t)
+
+
+def decode(topic_name, data, frames=DEFAULT_FRAMES, t=0.0):
+    """Return the sample of what a node takes: CDR bytes (raw topic) or a message object.
+
+    Raises
+    ------
+    MessageError
+        If it is invalid, with the same texts for bytes and for a message.
+    """
+    c = converter(topic_name)
+    if isinstance(data, (bytes, bytearray, memoryview)):
+        if c.from_wire is None:
+            raise MessageError(topic_name, 'message', f'{len(data)} bytes',
+                               'this topic is not taken raw')
+        return c.from_wire(data, frames, t)
+    return c.from_msg(data, frames, t)

@@ -14,6 +14,14 @@ timers, services (the parameter services every node has), subscriptions (each dr
 arrival order), waitables (QoS events). Coroutine callbacks and clients are not supported (no
 node here uses them): a node with a client is refused.
 
+Per wake the executor does as little as it can: the nodes' entities are gathered again only
+after its guard condition fired (rclpy triggers it on every create, destroy, add_node and
+remove_node), and the parameter services and the QoS-event waitables (incompatible QoS or
+type: rare, never on the control path) join the wait set only every
+:attr:`~DrainingExecutor.housekeeping_period` [s] of wall time (so a parameter request waits
+at most that long). Measured (one raw JointState subscriber at 1 kHz, a message per wake): about
+70 us of the spinning thread per wake before, docs/ros.md "Measured" gives today's figure.
+
 The messages of one subscription stay in order; across subscriptions a burst is handled topic
 by topic, as rclpy does per wake. Shutdown: rclpy's SIGINT handler shuts the context down and
 wakes the wait (the signal guard condition), :meth:`spin` then raises
@@ -22,6 +30,7 @@ wakes the wait (the signal guard condition), :meth:`spin` then raises
 
 from contextlib import ExitStack
 import inspect
+import time
 
 from rclpy.executors import Executor, ExternalShutdownException, ShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -35,10 +44,19 @@ class DrainingExecutor(Executor):
     ----------
     context : rclpy.context.Context, optional
         Default: rclpy's default context.
+    housekeeping_period : float, optional
+        [s] of wall time between two waits that include the services and waitables.
     """
 
-    def __init__(self, *, context=None):
+    housekeeping_period = 0.05
+
+    def __init__(self, *, context=None, housekeeping_period=housekeeping_period):
         super().__init__(context=context)
+        if not housekeeping_period > 0.0:
+            raise ValueError(f'housekeeping_period must be > 0 s, got {housekeeping_period!r}')
+        self.housekeeping_period = float(housekeeping_period)
+        self._next_housekeeping = -float('inf')
+        self._rescan = True                # gather the entities again before the next wait
         self._key = None
         self._stack = None
         self._wait_set = None
@@ -104,9 +122,11 @@ class DrainingExecutor(Executor):
             self._release()
 
     def spin_once(self, timeout_sec=None):
-        """Wait once (``timeout_sec`` [s]; None: forever) and handle everything that is ready.
+        """Wait once (``timeout_sec`` [s]; None or < 0: forever) and handle what is ready.
 
-        Returns at once after :meth:`shutdown` (from any thread), as rclpy's executors do.
+        Without a timeout, or with one beyond the next housekeeping, the wait also ends at the
+        housekeeping (so a call may return having handled nothing). Returns at once after
+        :meth:`shutdown` (from any thread), as rclpy's executors do.
 
         Raises
         ------
@@ -121,11 +141,13 @@ class DrainingExecutor(Executor):
     def _spin_once(self, timeout_sec):
         if self._is_shutdown:
             raise ShutdownException()
-        entities = self._entities()
-        key = tuple(tuple(map(id, group)) for group in entities)
-        if key != self._key or self._wait_set is None:
-            self._rebuild(entities)
-            self._key = key
+        if self._rescan or self._wait_set is None:
+            entities = self._entities()
+            key = tuple(tuple(map(id, group)) for group in entities)
+            if key != self._key or self._wait_set is None:
+                self._rebuild(entities)
+                self._key = key
+            self._rescan = False
         ws = self._wait_set
         ws.clear_entities()
         for sub in self._subs:
@@ -134,29 +156,38 @@ class DrainingExecutor(Executor):
             ws.add_timer(timer.handle)
         for guard in self._guards:
             ws.add_guard_condition(guard.handle)
-        for service in self._services:
-            ws.add_service(service.handle)
-        for waitable in self._waitables:
-            waitable.add_to_wait_set(ws)
-        timeout_ns = -1 if timeout_sec is None or timeout_sec < 0 else int(timeout_sec * 1e9)
-        ws.wait(timeout_ns)
+        now = time.monotonic()
+        housekeeping = now >= self._next_housekeeping
+        if housekeeping:
+            self._next_housekeeping = now + self.housekeeping_period
+            for service in self._services:
+                ws.add_service(service.handle)
+            for waitable in self._waitables:
+                waitable.add_to_wait_set(ws)
+        timeout = max(0.0, self._next_housekeeping - now)
+        if timeout_sec is not None and 0 <= timeout_sec < timeout:
+            timeout = timeout_sec
+        ws.wait(int(timeout * 1e9))
         if self._is_shutdown:
             raise ShutdownException()
         if not self._context.ok():
             raise ExternalShutdownException()
         for pointer in ws.get_ready_entities('guard_condition'):
             guard = self._guard_by_pointer.get(pointer)
-            if guard is not None and guard.callback is not None:
+            if guard is self._guard:
+                self._rescan = True        # an entity was created or destroyed, or a wake()
+            elif guard is not None and guard.callback is not None:
                 guard.callback()
         for pointer in ws.get_ready_entities('timer'):
             timer = self._timer_by_pointer.get(pointer)
             if timer is not None:
                 timer.handle.call_timer()
                 timer.callback()
-        for pointer in ws.get_ready_entities('service'):
-            service = self._service_by_pointer.get(pointer)
-            if service is not None:
-                _serve(service)
+        if housekeeping:
+            for pointer in ws.get_ready_entities('service'):
+                service = self._service_by_pointer.get(pointer)
+                if service is not None:
+                    _serve(service)
         for pointer in ws.get_ready_entities('subscription'):
             sub = self._sub_by_pointer.get(pointer)
             if sub is None:
@@ -172,9 +203,10 @@ class DrainingExecutor(Executor):
                     callback(taken[0])
                 else:
                     callback(*taken)
-        for waitable in self._waitables:
-            if waitable.is_ready(ws):
-                _run(waitable.execute(waitable.take_data()))
+        if housekeeping:
+            for waitable in self._waitables:
+                if waitable.is_ready(ws):
+                    _run(waitable.execute(waitable.take_data()))
 
 
 def _serve(service):

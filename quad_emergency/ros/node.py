@@ -7,12 +7,13 @@ A component (core.graph.Component protocol) names its contract topics and reacts
     validate(topic, sample)   # optional: raise InvalidSample to drop a sample
 
 :class:`ComponentNode` subscribes each input with the contract QoS, converts each message
-(:func:`.convert.from_msg`), checks its stamp (:class:`.convert.StampCheck`) and lets the
-component check it (``validate``: the map's geometry), calls ``handle`` and publishes what it
-returns; ``t`` is always the node clock's now() [s] (simulated time with ``use_sim_time``). A
-bad message (any :class:`~quad_emergency.core.signals.InvalidSample`) is logged (one line per
-topic per second, naming the topic, the field and the value), counted and dropped; the
-component never sees it (:class:`InputGuard`, which the simulator node uses too).
+(:func:`.convert.decode`; the high-rate topics arrive as CDR bytes, ``raw=True``, and are
+published as bytes, :func:`.convert.encode`), checks its stamp (:class:`.convert.StampCheck`)
+and lets the component check it (``validate``: the map's geometry), calls ``handle`` and
+publishes what it returns; ``t`` is always the node clock's now() [s] (simulated time with
+``use_sim_time``). A bad message (any :class:`~quad_emergency.core.signals.InvalidSample`) is
+logged (one line per topic per second, naming the topic, the field and the value), counted and
+dropped; the component never sees it (:class:`InputGuard`, which the simulator node uses too).
 
 Inputs in ``slow_inputs`` are handled on one worker thread, one at a time, the newest sample
 of a topic replacing an older one still waiting, so the executor keeps serving the fast
@@ -158,12 +159,15 @@ class InputGuard:
     def accept(self, name, msg, t, clock_runs=None):
         """Return the sample of ``msg`` received on ``name`` at ``t`` [s], or None if rejected.
 
+        ``msg`` is a message object, or CDR bytes on a raw topic (:func:`.convert.takes_raw`).
+
         ``t`` is the receiver's clock; the future check waits until it runs (``clock_runs``,
         default ``t > 0``: with ``use_sim_time`` the clock reads 0 until /clock arrives).
         """
         try:
-            sample = convert.from_msg(name, msg, self.frames, t)
-            self.stamps.check(name, msg, t if (t > 0.0 if clock_runs is None else clock_runs)
+            sample = convert.decode(name, msg, self.frames, t)
+            stamp = sample.t if isinstance(msg, bytes) else self.stamps.stamp(msg)
+            self.stamps.check(name, stamp, t if (t > 0.0 if clock_runs is None else clock_runs)
                               else None)
             if self.validate is not None:
                 self.validate(name, sample)
@@ -171,7 +175,7 @@ class InputGuard:
             self.counters.add(self.counters.rejected, name, reason=str(exc), warn=True)
             self.log(name, f'rejected a message: {exc}')
             return None
-        self.stamps.accepted(name, msg)
+        self.stamps.accepted(name, stamp)
         self.counters.add(self.counters.received, name)
         return sample
 
@@ -347,6 +351,7 @@ class ComponentNode(Node):
 
     def __init__(self, component_factory, node_name, **kwargs):
         super().__init__(node_name, **kwargs)
+        self._clock_handle = self.get_clock().handle
         try:
             self.frames = declare_frames(self)
             self.component = component_factory(self)
@@ -370,7 +375,7 @@ class ComponentNode(Node):
         subscriptions = {
             name: self.create_subscription(convert.converter(name).msg_type, name,
                                            lambda msg, name=name: self._receive(name, msg),
-                                           profile(name))
+                                           profile(name), raw=convert.takes_raw(name))
             for name in self.component.inputs}
         if self._latched is not None:
             self._latched.start(subscriptions)
@@ -391,7 +396,7 @@ class ComponentNode(Node):
 
     def now(self):
         """Return the node clock's time [s] (simulated time with use_sim_time)."""
-        return self.get_clock().now().nanoseconds * 1e-9
+        return self._clock_handle.get_now().nanoseconds * 1e-9   # Clock.now() without a Time
 
     def _receive(self, name, msg):
         t = self.now()
@@ -434,7 +439,7 @@ class ComponentNode(Node):
         if publisher is None:
             raise KeyError(f'{self.component.name} published on {name}, which is not one of '
                            f'its outputs {tuple(self.component.outputs)}')
-        publisher.publish(convert.to_msg(name, sample, self.frames, self.now()))
+        publisher.publish(convert.encode(name, sample, self.frames, self.now()))
         self.counters.add(self.counters.published, name)
 
     def destroy_node(self):

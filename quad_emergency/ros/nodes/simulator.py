@@ -29,7 +29,6 @@ After touchdown it keeps stepping for ``linger`` seconds, then idles until shut 
 import json
 import math
 import sys
-import threading
 import time
 
 import numpy as np
@@ -91,7 +90,7 @@ class SimulatorNode(Node):
             self.destroy_node()
             raise
         self.guard.start()
-        self._cond = threading.Condition()
+        self._executor = None                   # the one thread's executor (run)
         self._command = None                    # the newest RotorSpeeds
         self._command_wall = None               # wall time it arrived [s]
         self._outputs = {name: self.create_publisher(convert.converter(name).msg_type,
@@ -99,7 +98,8 @@ class SimulatorNode(Node):
                          for name in self.component.outputs}
         self._clock_pub = self.create_publisher(Clock, CLOCK, profile(CLOCK))
         self.create_subscription(convert.converter(ROTOR_COMMAND).msg_type, ROTOR_COMMAND,
-                                 self._receive, profile(ROTOR_COMMAND))
+                                 self._receive, profile(ROTOR_COMMAND),
+                                 raw=convert.takes_raw(ROTOR_COMMAND))
         self._detector_t = None                 # stamp of the detector's newest status
         if self.mode == 'lockstep' and self.max_detector_lag > 0.0:
             self.create_subscription(convert.converter(FAULT).msg_type, FAULT,
@@ -180,18 +180,14 @@ class SimulatorNode(Node):
         sample = self.guard.accept(ROTOR_COMMAND, msg, self.component.t, clock_runs=True)
         if sample is None:
             return
-        with self._cond:
-            self._command = sample
-            self._command_wall = time.perf_counter()
-            self._cond.notify_all()
+        self._command = sample
+        self._command_wall = time.perf_counter()
 
     def _detector_status(self, msg):
         sample = self.guard.accept(FAULT, msg, self.component.t, clock_runs=True)
         if sample is None:
             return
-        with self._cond:
-            self._detector_t = sample.t
-            self._cond.notify_all()
+        self._detector_t = sample.t
 
     def _detector_behind(self, t):
         """Lockstep with a detector to wait for: True until its heartbeat reaches t - lag.
@@ -206,32 +202,35 @@ class SimulatorNode(Node):
     def _publish(self, outputs):
         published = self.guard.counters.published
         for name, sample in outputs:
-            self._outputs[name].publish(convert.to_msg(name, sample, self.frames,
+            self._outputs[name].publish(convert.encode(name, sample, self.frames,
                                                        self.component.t))
             self.guard.counters.add(published, name)
 
     def _publish_clock(self, t):
-        self._clock_pub.publish(convert.clock_to_msg(t))
+        self._clock_pub.publish(convert.clock_to_wire(t))
 
     # -- the loop -------------------------------------------------------------------------------
+    def _wait(self, timeout):
+        """Handle what arrives for up to ``timeout`` [s] of wall time (returns on a message)."""
+        self._executor.spin_once(timeout_sec=max(0.0, timeout))
+
     def wait_for_graph(self):
         """Wait until the contract's subscribers of the sensors and a commander are matched."""
         need = {name: len(BY_NAME[name].subscribers) for name in self.component.outputs}
         need[TRUTH] = self.truth_subscribers
         deadline = time.monotonic() + self.graph_timeout
-        with self._cond:
-            while True:
-                missing = [f'{name} ({self._outputs[name].get_subscription_count()}/{n} '
-                           f'subscribers)' for name, n in need.items()
-                           if self._outputs[name].get_subscription_count() < n]
-                if self.count_publishers(ROTOR_COMMAND) < 1:
-                    missing.append(f'{ROTOR_COMMAND} (no publisher)')
-                if not missing:
-                    return
-                if time.monotonic() > deadline:
-                    raise TimeoutError(f'after {self.graph_timeout:g} s still waiting for '
-                                       f'{", ".join(missing)}')
-                self._cond.wait(0.05)          # discovery has no event in rclpy: poll
+        while True:
+            missing = [f'{name} ({self._outputs[name].get_subscription_count()}/{n} '
+                       f'subscribers)' for name, n in need.items()
+                       if self._outputs[name].get_subscription_count() < n]
+            if self.count_publishers(ROTOR_COMMAND) < 1:
+                missing.append(f'{ROTOR_COMMAND} (no publisher)')
+            if not missing:
+                return
+            if time.monotonic() > deadline:
+                raise TimeoutError(f'after {self.graph_timeout:g} s still waiting for '
+                                   f'{", ".join(missing)}')
+            self._wait(0.05)                   # discovery has no event in rclpy: poll
 
     def _wait_limit(self, t):
         """Return the wall time [s] the lockstep may wait at ``t`` before it is a stall.
@@ -245,30 +244,35 @@ class SimulatorNode(Node):
         return max(self.stall_timeout, self.graph_timeout) if starting else self.stall_timeout
 
     def _await_command(self, t):
-        """Lockstep: block until a command stamped >= t [s] arrives (re-sending samples)."""
+        """Lockstep: handle messages until a command stamped >= t [s] is in (re-sending)."""
         began = time.monotonic()
         last_send = began
-        with self._cond:
-            while self._command is None or self._command.t < t - _EPS_T or \
-                    self._detector_behind(t):
-                if not self.context.ok():
-                    raise ExternalShutdownException()
-                now = time.monotonic()
-                limit = self._wait_limit(t)
-                if now - began > limit:
-                    what = (f'fault detector heartbeat (newest: {self._detector_t} s)'
-                            if self._detector_behind(t) else 'rotor command')
-                    raise TimeoutError(f'no {what} for t = {t:.3f} s within {limit:g} s')
-                if now - last_send >= self.resend_after:
-                    last_send = now
-                    self.stats['resends'] += 1
-                    self._publish_clock(self.component.t)
-                    self._publish(self.component.resend(sensors=self._detector_behind(t)))
-                self._cond.wait(self.resend_after)
-            return self._command, self._command_wall
+        while self._command is None or self._command.t < t - _EPS_T or \
+                self._detector_behind(t):
+            if not self.context.ok():
+                raise ExternalShutdownException()
+            now = time.monotonic()
+            limit = self._wait_limit(t)
+            if now - began > limit:
+                what = (f'fault detector heartbeat (newest: {self._detector_t} s)'
+                        if self._detector_behind(t) else 'rotor command')
+                raise TimeoutError(f'no {what} for t = {t:.3f} s within {limit:g} s')
+            if now - last_send >= self.resend_after:
+                last_send = now
+                self.stats['resends'] += 1
+                self._publish_clock(self.component.t)
+                self._publish(self.component.resend(sensors=self._detector_behind(t)))
+            self._wait(last_send + self.resend_after - now)
+        return self._command, self._command_wall
 
-    def run(self):
-        """Step the vehicle until the duration, or ``linger`` after touchdown."""
+    def run(self, executor):
+        """Step the vehicle until the duration, or ``linger`` after touchdown.
+
+        Everything runs on the calling thread: ``executor`` (holding this node) handles the
+        commands and the detector's heartbeat while the loop waits for them, so no message
+        crosses threads (a hand-over between two Python threads costs a wake and the GIL).
+        """
+        self._executor = executor
         comp = self.component
         self.wait_for_graph()
         t0 = comp.t
@@ -286,12 +290,10 @@ class SimulatorNode(Node):
                 cmd, arrived = self._await_command(t_k)
                 self.stats['round_trip_ms'].append((arrived - sent_wall) * 1e3)
             else:
-                pause = wall0 + (t_k - t0) - time.perf_counter()
-                if pause > 0:
-                    with self._cond:
-                        self._cond.wait(pause)
-                with self._cond:
-                    cmd = self._command
+                due = wall0 + (t_k - t0)
+                while time.perf_counter() < due:
+                    self._wait(due - time.perf_counter())
+                cmd = self._command
                 age = math.inf if cmd is None else t_k - cmd.t
                 self.stats['command_age_ms'].append(age * 1e3)
                 if age > self.period + _EPS_T:
@@ -299,17 +301,22 @@ class SimulatorNode(Node):
             if cmd is not None:
                 comp.handle(ROTOR_COMMAND, cmd, t_k)
             began = time.perf_counter()
+            out, clock_due = [], False
             for _ in range(self.steps):
-                out = comp.step()
-                if any(name == TOUCHDOWN for name, _ in out):
+                step_out = comp.step()
+                if any(name == TOUCHDOWN for name, _ in step_out):
                     end = min(end, comp.t + self.linger)
-                if self._clock_tick.due(comp.t):
-                    self._publish_clock(comp.t)
-                # the controller's odometry first: it is what the next period waits for
-                out.sort(key=lambda item: item[0] != ODOM)
-                self._publish(out)
+                clock_due |= self._clock_tick.due(comp.t)
+                out += step_out
+            # One burst per period (a subscriber takes it in one wake), the controller's
+            # odometry first: it is what the next period waits for.
+            out.sort(key=lambda item: item[0] != ODOM)
+            self._publish(out[:1])
             sent_wall = time.perf_counter()
-            self.stats['step_wall_ms'].append((sent_wall - began) * 1e3)
+            if clock_due:
+                self._publish_clock(comp.t)
+            self._publish(out[1:])
+            self.stats['step_wall_ms'].append((time.perf_counter() - began) * 1e3)
             self.stats['periods'] += 1
             k += 1
             if self.duration and comp.t >= self.duration - _EPS_T:
@@ -336,7 +343,7 @@ class SimulatorNode(Node):
 def main(args=None):
     """Run the simulator node: construct, wait for the graph, step; exit 1 on a stall."""
     init_node_process(args)
-    node = executor = spinner = None
+    node = executor = None
     code = 0
     try:
         try:
@@ -345,11 +352,8 @@ def main(args=None):
             exit_on_config_error(SIMULATOR, exc)
         executor = DrainingExecutor()
         executor.add_node(node)
-        spinner = threading.Thread(target=spin_until_shutdown, args=(executor,), daemon=True,
-                                   name='simulator-spin')
-        spinner.start()
         try:
-            node.run()
+            node.run(executor)
         except TimeoutError as exc:
             print(f'{SIMULATOR}: error: {exc}', file=sys.stderr, flush=True)
             code = 1
@@ -359,13 +363,12 @@ def main(args=None):
             raise ExternalShutdownException() from None
         node.write_stats()
         if code == 0:
-            spinner.join()          # idle until shut down (SIGINT)
+            spin_until_shutdown(executor)       # idle until shut down (SIGINT)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         if executor is not None:
             executor.shutdown()
-            spinner.join(2.0)
         if node is not None:
             node.write_stats()
         finish_node_process(node)

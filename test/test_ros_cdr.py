@@ -1,0 +1,149 @@
+"""The raw (CDR) path of the high-rate topics (ros/cdr.py, convert.encode/decode) against rclpy.
+
+What a node publishes as bytes must deserialize (rclpy.serialization, Fast CDR) to exactly the
+message convert.to_msg builds; what it takes as bytes must give the same sample, or the same
+MessageError, as the message path does for the same message, whoever serialized it (rclpy
+leaves padding bytes uninitialised, so these tests never compare buffers byte for byte).
+"""
+
+import math
+
+from hypothesis import HealthCheck, given, settings, strategies as st
+import numpy as np
+import pytest
+
+from quad_emergency.core import signals, topics
+from quad_emergency.core.rotation import quat_from_axis_angle
+from quad_emergency.ros import cdr, convert
+from quad_emergency.ros.convert import MessageError
+
+serialization = pytest.importorskip('rclpy.serialization')
+RAW = (topics.IMU, topics.ODOM, topics.TRUTH, topics.ROTOR_SPEEDS, topics.ROTOR_COMMAND,
+       topics.TRUTH_ROTORS)
+FRAMES = (convert.DEFAULT_FRAMES, convert.Frames(map='world', base='quad/base_link_ü'))
+SETTINGS = settings(max_examples=60, deadline=None,
+                    suppress_health_check=[HealthCheck.too_slow])
+reals = st.floats(-1e6, 1e6, allow_nan=False)
+stamps = st.integers(0, 2 ** 31 - 2).flatmap(
+    lambda sec: st.integers(0, 10 ** 9 - 1).map(lambda ns: sec + ns * 1e-9))
+vec3 = st.tuples(reals, reals, reals).map(np.array)
+
+
+def sample_of(topic, t, a, b, angle):
+    if topic == topics.IMU:
+        return signals.ImuSample(t, a, b)
+    if topic in (topics.ODOM, topics.TRUTH):
+        q = quat_from_axis_angle(np.array([0.3, -0.5, 0.8]), angle)
+        return signals.OdometrySample(t, a, b, q, a[::-1].copy())
+    return signals.RotorSpeeds(t, np.concatenate([a, b[:1]]))
+
+
+def serialize(topic, sample, frames):
+    return serialization.serialize_message(convert.to_msg(topic, sample, frames))
+
+
+def same(a, b):
+    assert type(a) is type(b)
+    for key, value in vars(a).items():
+        other = getattr(b, key)
+        if isinstance(value, np.ndarray):
+            np.testing.assert_array_equal(other, value, err_msg=key)
+        else:
+            assert other == value, key
+
+
+@SETTINGS
+@given(topic=st.sampled_from(RAW), t=stamps, a=vec3, b=vec3, angle=st.floats(-4.0, 4.0),
+       frames=st.sampled_from(FRAMES))
+def test_bytes_published_are_the_message_and_read_back_as_the_message_path(topic, t, a, b,
+                                                                           angle, frames):
+    sample = sample_of(topic, t, a, b, angle)
+    conv = convert.converter(topic)
+    data = convert.encode(topic, sample, frames)
+    assert isinstance(data, bytes) and convert.takes_raw(topic)
+    msg = convert.to_msg(topic, sample, frames)
+    assert serialization.deserialize_message(data, conv.msg_type) == msg
+    via_message = convert.from_msg(topic, msg, frames)
+    same(convert.decode(topic, data, frames), via_message)
+    same(convert.decode(topic, serialization.serialize_message(msg), frames), via_message)
+
+
+def rotor_message(names, velocity, position=(), effort=(), frame_id=''):
+    from sensor_msgs.msg import JointState
+    msg = JointState(name=list(names), velocity=list(velocity), position=list(position),
+                     effort=list(effort))
+    msg.header.stamp.sec, msg.header.stamp.nanosec, msg.header.frame_id = 7, 5, frame_id
+    return msg
+
+
+@SETTINGS
+@given(order=st.permutations(convert.ROTOR_NAMES),
+       velocity=st.lists(reals, min_size=4, max_size=4),
+       position=st.sampled_from([(), (0.0,) * 4]), effort=st.sampled_from([(), (1.5,)]))
+def test_joint_states_of_other_writers_read_as_on_the_message_path(order, velocity, position,
+                                                                   effort):
+    msg = rotor_message(order, velocity, position, effort)
+    data = serialization.serialize_message(msg)
+    same(convert.decode(topics.ROTOR_SPEEDS, data), convert.from_msg(topics.ROTOR_SPEEDS, msg))
+
+
+def error_of(call):
+    with pytest.raises(MessageError) as info:
+        call()
+    return str(info.value)
+
+
+BAD = {
+    'nan gyro': (topics.IMU, lambda m: setattr(m.angular_velocity, 'y', math.nan)),
+    'wrong imu frame': (topics.IMU, lambda m: setattr(m.header, 'frame_id', 'imu_link')),
+    'nanosec out of range': (topics.IMU, lambda m: setattr(m.header.stamp, 'nanosec', 10 ** 9)),
+    'odometry child frame': (topics.ODOM, lambda m: setattr(m, 'child_frame_id', 'x')),
+    'not a unit quaternion': (topics.ODOM,
+                              lambda m: setattr(m.pose.pose.orientation, 'w', 0.5)),
+    'inf position': (topics.ODOM, lambda m: setattr(m.pose.pose.position, 'z', math.inf)),
+    'unknown rotor': (topics.ROTOR_COMMAND, lambda m: m.name.__setitem__(2, 'rotor_9')),
+    'duplicate rotor': (topics.ROTOR_COMMAND, lambda m: m.name.__setitem__(1, 'rotor_1')),
+    'three speeds': (topics.ROTOR_COMMAND, lambda m: setattr(m, 'velocity', [1.0, 2.0, 3.0])),
+}
+
+
+@pytest.mark.parametrize('case', sorted(BAD))
+def test_a_bad_message_gives_the_same_error_as_bytes_and_as_a_message(case):
+    topic, spoil = BAD[case]
+    sample = sample_of(topic, 3.25, np.array([1.0, 2.0, 3.0]), np.array([0.1, 0.2, 0.3]), 0.7)
+    msg = convert.to_msg(topic, sample)
+    spoil(msg)
+    data = serialization.serialize_message(msg)
+    assert error_of(lambda: convert.decode(topic, data)) == \
+        error_of(lambda: convert.from_msg(topic, msg))
+
+
+@pytest.mark.parametrize('topic', [topics.IMU, topics.ODOM, topics.ROTOR_SPEEDS])
+def test_malformed_buffers_are_a_message_error_naming_the_topic(topic):
+    sample = sample_of(topic, 1.5, np.ones(3), np.ones(3), 0.1)
+    data = convert.encode(topic, sample)
+    for bad, what in ((data[:len(data) // 2], 'truncated'), (b'', 'not a little-endian'),
+                      (b'\x00\x00\x00\x00' + data[4:], 'not a little-endian')):
+        text = error_of(lambda: convert.decode(topic, bad))
+        assert text.startswith(f'{topic}: message = ') and what in text, text
+    with pytest.raises(MessageError, match='not taken raw'):
+        convert.decode(topics.SETPOINT, b'\x00\x01\x00\x00')
+
+
+def test_strings_must_end_in_nul_and_be_utf8():
+    good = cdr.write_imu(1, 2, 'ab', (0.0,) * 3, (0.0,) * 3)
+    assert good[12:19] == b'\x03\x00\x00\x00ab\x00'      # length 3 (with the NUL), 'ab'
+    no_nul = good[:18] + b'c' + good[19:]              # 'ab\0' -> 'abc'
+    with pytest.raises(cdr.CdrError, match='header.frame_id is not NUL-terminated'):
+        cdr.read_imu(no_nul)
+    not_utf8 = good[:16] + b'\xff' + good[17:]
+    with pytest.raises(cdr.CdrError, match='not UTF-8'):
+        cdr.read_imu(not_utf8)
+
+
+def test_clock_bytes_are_the_clock_message():
+    from rosgraph_msgs.msg import Clock
+    for t in (0.0, 1.5, 12.345678901, 2.0 ** 31 - 1.0):
+        data = convert.clock_to_wire(t)
+        assert serialization.deserialize_message(data, Clock) == convert.clock_to_msg(t)
+        assert convert.clock_from_wire(data) == convert.clock_from_msg(convert.clock_to_msg(t))
