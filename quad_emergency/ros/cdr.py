@@ -30,6 +30,7 @@ _HEADER_LEN = len(HEADER)
 _U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
 _IMU = struct.Struct('<4d9d3d9d3d9d')          # orientation .. linear_acceleration_covariance
+_IMU_READ = struct.Struct('<104x3d72x3d72x')   # angular_velocity, linear_acceleration only
 _ODOM = struct.Struct('<3d4d36d3d3d36d')       # pose.pose, pose.covariance, twist.twist, cov.
 _CLOCK = struct.Struct('<iI')
 #: The covariance blocks a writer leaves at zero (contract: no covariance is published).
@@ -112,8 +113,8 @@ def read_imu(data):
     """Return (sec, nanosec, frame_id, angular_velocity xyz, linear_acceleration xyz)."""
     c = _Cursor(data, 'sensor_msgs/Imu')
     sec, nanosec, frame_id = c.header()
-    v = c.unpack(_IMU, 8, 'orientation')
-    return sec, nanosec, frame_id, v[13:16], v[25:28]
+    v = c.unpack(_IMU_READ, 8, 'orientation')
+    return sec, nanosec, frame_id, v[0:3], v[3:6]
 
 
 def read_odometry(data):

@@ -195,7 +195,7 @@ class DrainingExecutor(Executor):
             message_only = self._message_only[pointer]
             take, msg_type, raw, callback = (sub.handle.take_message, sub.msg_type, sub.raw,
                                              sub.callback)
-            while self._context.ok():
+            while True:
                 taken = take(msg_type, raw)
                 if taken is None:
                     break
