@@ -13,6 +13,7 @@ are mapped here, in one place. Any other exception is a bug and keeps its traceb
 
 import argparse
 import importlib
+import os
 import sys
 
 COMMAND_MODULES = ('hover', 'design', 'bench', 'landing', 'plan', 'simulate', 'mission',
@@ -71,11 +72,19 @@ def main(argv=None):
     except SystemExit as exc:      # --help (0) or a usage error (2), already printed
         return 0 if exc.code is None else int(exc.code)
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()
+        return code
     except domain_errors() as exc:
         print(f'quad-emergency {args.command}: error: {" ".join(str(exc).split())}',
               file=sys.stderr)
         return 2
+    except BrokenPipeError:
+        # The reader of stdout closed it (e.g. `| head`): it has what it wanted. Point stdout
+        # at /dev/null so the interpreter's final flush does not raise again.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
 
 
 if __name__ == '__main__':

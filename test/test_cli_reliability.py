@@ -54,7 +54,6 @@ def spare(tmp_path):
     (['hover', '--failed-rotor', '1', '2', '3'], '[1, 2, 3]'),
     (['hover', '--rho', '-1'], '--rho'),
     (['hover', '--rho', 'nan'], '--rho'),
-    (['hover', '--sensitivity', '--rho', '4', '--tilt', '0.4'], 'no relaxed hover'),
     (['design-sweep', '--rho-points', '0', '--out', 'x'], '--rho-points'),
     (['design-sweep', '--rho-points', '-3', '--out', 'x'], '--rho-points'),
     (['design-sweep', '--rho-points', '100000000', '--out', 'x'], '--rho-points'),
@@ -86,6 +85,15 @@ def test_bad_arguments_are_one_line_and_exit_2(capsys, tmp_path, argv, needle):
     _one_line_error(capsys, argv, needle)
 
 
+def test_sensitivity_of_an_infeasible_hover_is_a_negative_result(capsys):
+    assert main(['hover', '--sensitivity', '--rho', '4', '--tilt', '0.4']) == 1
+    out = capsys.readouterr().out
+    assert 'feasible     : False' in out and 'none (no relaxed hover to differentiate)' in out
+    assert main(['hover', '--sensitivity', '--rho', '4', '--tilt', '0.4', '--json']) == 1
+    result = json.loads(capsys.readouterr().out)
+    assert result['feasible'] is False and result['sensitivity'] is None
+
+
 def test_output_paths_are_checked_before_the_run(capsys, spare):
     file, folder = spare
     _one_line_error(capsys, ['design-sweep', '--out', file], 'existing file')
@@ -106,6 +114,15 @@ def test_vehicle_without_relaxed_hover_is_named_up_front(capsys, tmp_path, mass)
         line = _one_line_error(capsys, argv + ['--vehicle', vehicle], 'no ')
         assert 'hover' in line and ('rad/s' in line or 'advance ratio' in line)
     assert not os.path.exists(out)
+
+
+def test_a_prepared_failure_without_hover_is_named_as_such(capsys, tmp_path):
+    vehicle = _vehicle_file(tmp_path, mass=0.7)       # hovers on 4 rotors, not on 3 at rho 0
+    out = str(tmp_path / 'out')
+    line = _one_line_error(capsys, ['simulate', '--failed-rotor', '4', '--failure-time', '0.1',
+                                    '--duration', '0.2', '--out', out, '--vehicle', vehicle],
+                           'no relaxed hover')
+    assert 'rotor(s) [4] failed' in line            # the run's own failure is checked first
 
 
 def test_hover_table_marks_infeasible_rows(capsys, tmp_path):
@@ -134,6 +151,14 @@ def test_bench_writes_only_what_was_named(monkeypatch, tmp_path, capsys):
                         lambda names, out, quick, section_dir: calls.append((out, section_dir)))
     assert main(['bench', '--suite', 'trim', '--out', str(report)]) == 0
     assert calls == [(str(report), None)]
+    docs = tmp_path / 'docs' / 'benchmarks.md'
+    monkeypatch.setattr(bench, 'source_checkout_docs', lambda: str(docs))
+    _one_line_error(capsys, ['bench', '--suite', 'trim'], '--out is required')   # never implied
+    _one_line_error(capsys, ['bench', '--suite', 'trim', '--quick', '--out', str(docs)],
+                    '--quick is a smoke run')
+    assert main(['bench', '--suite', 'trim', '--out', str(docs)]) == 0
+    assert calls[-1] == (str(docs), str(tmp_path / 'docs' / 'bench'))
+    assert len(calls) == 2
     monkeypatch.setattr(bench, 'source_checkout_docs', lambda: None)
     _one_line_error(capsys, ['bench', '--suite', 'trim'], '--out is required')
 
@@ -198,3 +223,16 @@ def test_plot_of_a_failure_that_was_not_injected(vehicle, tmp_path):
                                 failure_time=0.04), vehicle)
     res.summary['fault_injected_at'] = None          # as a run that stopped before it
     assert os.path.getsize(plot_run(res, str(tmp_path / 'p.png'))) > 1000
+
+
+def test_a_reader_closing_the_pipe_ends_the_command_quietly(monkeypatch, capsys):
+    import io
+    read_end, write_end = os.pipe()
+    os.close(read_end)                          # `| head` that has already gone
+    closed = io.TextIOWrapper(io.FileIO(write_end, 'w'), write_through=True)
+    with capsys.disabled():
+        monkeypatch.setattr('sys.stdout', closed)
+        code = main(['hover'])
+    assert code == 0
+    closed.write('later output goes nowhere\n')   # stdout now points at /dev/null
+    closed.close()

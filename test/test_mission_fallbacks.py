@@ -52,7 +52,8 @@ def test_no_path_over_a_roof_holds_the_relaxed_hover():
     mission = replace(load_mission_config(), planner_time=1e-4)
     result, m, s = _run((50.0, 50.0, 40.0), 15.0, mission)
     assert m.guidance.phase == 'safe_hold', m.guidance.events
-    assert s['outcome'] == 'completed'                  # airborne, within 1 m of the hold
+    assert s['outcome'] == 'airborne' and s['mission']['phase'] == 'safe_hold'
+    assert np.linalg.norm(np.subtract(s['final_position'], (50.0, 50.0, 40.0))) < 1.0
     assert result.log[:, 3].min() > 39.0                # never sank towards the roof
     assert _raw_clearance(BOX, result.log) > 9.0
 

@@ -19,7 +19,7 @@ __all__ = ['EXIT_CODES', 'FailedRotors', 'MAX_SEED', 'PLOT_EXTENSIONS', 'UsageEr
 
 #: Exit status of every subcommand, by outcome (README "Exit codes").
 EXIT_CODES = {'landed': 0, 'completed': 0, 'crashed': 1, 'collision': 1, 'diverged': 1,
-              'timeout': 1}
+              'timeout': 1, 'airborne': 1}
 
 #: Figure formats the ``--plot`` options write (matplotlib's Agg backend).
 PLOT_EXTENSIONS = ('.png', '.pdf', '.svg')
@@ -248,10 +248,16 @@ def check_vehicle_can_fly(vehicle, failed_rotors=(), controller_config=None, whe
     from ..core.control import load_controller_config
     from ..core.trim import check_hover_capability
     config = load_controller_config(controller_config)
-    failures = [(k,) for k in config.precompute_failures]
-    if failed_rotors and tuple(failed_rotors) not in failures:
-        failures.append(tuple(failed_rotors))
-    check_hover_capability(vehicle, failures, config.fault_tolerant.rho, where)
+    rho = config.fault_tolerant.rho
+    own = [tuple(failed_rotors)] if failed_rotors else []
+    check_hover_capability(vehicle, own, rho, where)          # the run's failure first
+    prepared = [(k,) for k in config.precompute_failures if (k,) not in own]
+    if prepared:
+        rotors = ', '.join(str(k) for (k,) in prepared)
+        check_hover_capability(vehicle, prepared, rho,
+                               f'{where} (the controller prepares gain schedules for a failure '
+                               f'of rotor {rotors}{" too" if own else ""}: precompute_failures '
+                               'of its config)')
 
 
 def add_vehicle_option(parser):

@@ -45,13 +45,18 @@ def _hover(args):
         sol = trim.solve_relaxed_hover(vehicle, args.failed_rotor, rho, tilt=args.tilt)
     result = sol.as_dict()
     if args.sensitivity:
+        # No hover, nothing to differentiate: an infeasible vehicle is a negative result
+        # (exit 1, the reason printed with the solution), not bad input.
         tilted = vehicle if args.tilt is None else vehicle.with_tilt(args.tilt)
-        result['sensitivity'] = trim.sensitivity(tilted, args.failed_rotor, sol.rho)
+        result['sensitivity'] = (trim.sensitivity(tilted, args.failed_rotor, sol.rho)
+                                 if sol.feasible else None)
     if args.json:
         print_json(result)
     else:
         print(format_solution(sol))
-        if args.sensitivity:
+        if args.sensitivity and not sol.feasible:
+            print('  elasticities : none (no relaxed hover to differentiate)')
+        elif args.sensitivity:
             print('  elasticities d ln(y) / d ln(parameter):')
             print(f'    {"parameter":28s} {"power":>7s} {"r":>7s} {"omega":>7s}')
             for name, e in result['sensitivity'].items():

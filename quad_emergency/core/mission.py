@@ -572,7 +572,7 @@ def run_mission(map_path=None, start_w=PAPER_START_W, failed_rotors=(4,), failur
         duration=duration, start=tuple(float(c) for c in start_w), initial_trim='hover',
         failed_rotor=tuple(failed_rotors), failure_time=failure_time, detection=detection,
         map=map_path, noise=noise, seed=seed, wind=None if wind is None else tuple(wind),
-        log_rate=20.0)
+        log_rate=20.0, until_touchdown=True)
     controller = None
     if schedules is not None:
         from .control import FlightController

@@ -23,9 +23,11 @@ outcome
     ``collision`` (the centre of mass entered an obstacle of the scenario's map),
     ``diverged`` (the simulation or the controller produced non-finite numbers; ``error``
     of the result says where), ``landed`` / ``crashed`` (ground contact with
-    ``touchdown_speed`` at most / above ``landing_speed_limit``), ``completed`` (airborne at
-    the end, within ``settle_radius`` of the setpoint) or ``timeout`` (airborne at the end,
-    farther away). Every number of the summary is finite or None.
+    ``touchdown_speed`` at most / above ``landing_speed_limit``), ``airborne`` (a scenario
+    ``until_touchdown``, an emergency landing, still in the air at the end: the mission
+    report's phase says where, e.g. ``safe_hold``), ``completed`` (airborne at the end,
+    within ``settle_radius`` of the setpoint) or ``timeout`` (airborne at the end, farther
+    away). Every number of the summary is finite or None.
 failed_rotor
     The failed rotor (1-based int), a list for two rotors, None without a failure.
 fault_injected_at
@@ -71,7 +73,7 @@ from .trim import nominal_hover_speeds, solve_relaxed_hover
 
 TRAJECTORY_COLUMNS = ('t', 'x', 'y', 'z', 'vx', 'vy', 'vz', 'qw', 'qx', 'qy', 'qz',
                       'p', 'q', 'r', 'w1', 'w2', 'w3', 'w4')
-OUTCOMES = ('landed', 'crashed', 'collision', 'diverged', 'timeout', 'completed')
+OUTCOMES = ('landed', 'crashed', 'collision', 'diverged', 'timeout', 'completed', 'airborne')
 DETECTION_MODES = ('oracle', 'detector', 'none')
 INITIAL_TRIMS = ('hover', 'relaxed_hover')
 CONTROLLERS = ('flight', 'open_loop')
@@ -107,6 +109,7 @@ class Scenario:
     settle_radius: float = 1.0                  # [m]
     landing_speed_limit: float = 1.0            # [m/s] landed vs crashed
     map: str = None                             # obstacle map file for collisions
+    until_touchdown: bool = False               # a landing: ending in the air is 'airborne'
     noise: bool = None                          # None: the sim config's
     wind: tuple = None                          # [m/s] constant wind (None: sim config's)
     seed: int = None                            # None: the sim config's
@@ -183,6 +186,7 @@ def _validate_scenario(s):
                                f'{s.failure_time!r}')
     if s.goal is not None and any(s.cruise_velocity):
         f.fail('goal', 'give either goal or cruise_velocity, not both')
+    f.boolean('until_touchdown')
     if s.noise is not None:
         f.boolean('noise')
     if s.seed is not None:
@@ -508,6 +512,8 @@ def _outcome(res, ctx):
     if res.touchdown is not None:
         return 'landed' if res.touchdown.speed <= res.scenario.landing_speed_limit \
             else 'crashed'
+    if res.scenario.until_touchdown:        # an emergency landing that did not get down
+        return 'airborne'
     err = np.linalg.norm(res.log[-1, 1:4] - res.setpoints[-1])
     return 'completed' if err <= res.scenario.settle_radius else 'timeout'
 

@@ -8,7 +8,8 @@ from . import save
 
 #: A colour per outcome (the rest grey).
 OUTCOME_COLOURS = {'landed': '#2ca02c', 'crashed': '#d62728', 'collision': '#000000',
-                   'diverged': '#9467bd', 'timeout': '#ff7f0e', 'completed': '#1f77b4'}
+                   'diverged': '#9467bd', 'timeout': '#ff7f0e', 'completed': '#1f77b4',
+                   'airborne': '#17becf'}
 
 
 def plot_distributions(frame, columns, path):

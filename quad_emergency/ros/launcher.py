@@ -235,7 +235,8 @@ def flight_scoring(opts, obstacle_map, vehicle):
     from ..core.scenario import Scenario, spin_axis
     scenario = Scenario(name='launch', start=tuple(opts.start),
                         failed_rotor=tuple(opts.failed_rotors), failure_time=opts.failure_time,
-                        duration=opts.duration, map=opts.map_file, log_rate=20.0)
+                        duration=opts.duration, map=opts.map_file, log_rate=20.0,
+                        until_touchdown=True)
     recorder = FlightRecorder(scenario.failure_rotors, opts.failure_time,
                               spin_axis(vehicle, scenario), scenario.log_rate, obstacle_map)
     return scenario, recorder, FlightListener(recorder)
