@@ -68,10 +68,12 @@ def test_no_landing_spot_descends_in_place():
 
 
 @pytest.mark.slow
-def test_paper_city_roof_start_escapes_and_flies_clear():
-    # the reported case: 10 m above a roof of paper_city (530, 500, 520)
+def test_paper_city_roof_start_escapes_flies_clear_and_lands():
+    # the reported case: 10 m above a roof of paper_city (530, 500, 520), the 60 s and
+    # on to the landing
     city = _find_data_file('maps', 'paper_city.yaml')
-    result, m, s = _run((530.0, 500.0, 520.0), 40.0, map_path=city)
-    assert s['outcome'] != 'collision' and m.guidance.phase == 'follow', m.guidance.events
-    assert m.planner.result.escape[2] > 520.0
+    result, m, s = _run((530.0, 500.0, 520.0), 600.0, map_path=city)
+    assert s['outcome'] == 'landed' and m.guidance.phase == 'touchdown', m.guidance.events
+    assert m.planner.result.escape[2] > 520.0                          # up, not onto the roof
     assert _raw_clearance(city, result.log) > 9.0
+    assert s['final_position'][2] == pytest.approx(0.0, abs=0.5)        # on the ground
