@@ -177,6 +177,16 @@ class TimedPath:
         """Return the time to fly the whole path [s]."""
         return float(self.times[-1])
 
+    @classmethod
+    def load_kernel(cls):
+        """Load the compiled sampler (:func:`.kernels.path.sample`) into this process now.
+
+        A process's first call of a numba kernel loads it from the cache and sets numba up,
+        about half a second here: the guidance does it at its start, not when the first path
+        arrives (in real time that half second would be a half second without setpoints).
+        """
+        cls(np.zeros((2, 3)), np.array([0.0, 1.0]), 0.0, np.ones(2)).sample(0.5)
+
     def sample(self, t):
         """Return (position [m], velocity [m/s]) at absolute time ``t`` [s]; past the end,
         the last point with zero velocity (:func:`.kernels.path.sample`)."""
@@ -232,7 +242,8 @@ class GuidanceComponent(Component):
         self.max_tracking_error = 0.0       # [m] |position - setpoint| along the path
 
     def start(self, t):
-        """Publish the initial phase."""
+        """Load the path sampler's kernel (:meth:`TimedPath.load_kernel`); publish the phase."""
+        TimedPath.load_kernel()
         return [(STATE, GuidanceState(t, self.phase))]
 
     # -- inputs --------------------------------------------------------------------------------

@@ -69,7 +69,7 @@ DIAGNOSTICS = '/diagnostics'
 EVERY_NODE = 'every node'
 
 TOPICS = (
-    Topic(CLOCK, '', 'rosgraph_msgs/Clock', SENSOR, 1, 'every control period', '',
+    Topic(CLOCK, '', 'rosgraph_msgs/Clock', SENSOR, 1, '20 Hz (clock_period)', '',
           SIMULATOR, (DETECTOR, CONTROLLER, SELECTOR, PLANNER, GUIDANCE),
           'simulated time; every other node runs with use_sim_time'),
     Topic(IMU, 'ImuSample', 'sensor_msgs/Imu', SENSOR, 50, '1 kHz', 'base_link',

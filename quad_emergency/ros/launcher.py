@@ -28,6 +28,11 @@ from .supervision import NodeLost, RestartLimits, Supervisor, restart_report
 
 #: Contract topics the launcher records (besides what the FlightRecorder needs).
 RECORDED = (FAULT, TRIM, PLAN_REQUEST, LANDING_SPOT, PATH, STATE, STATUS)
+#: Parameters of a node's first start in a launch only (a restart runs without them). Nothing
+#: is latched when the flight begins (the simulator holds t = 0 until every node runs, and only
+#: a declaration makes a trim), so the detector need not wait out ``latched_grace`` (3 s of
+#: wall time at every launch) for a trim that cannot exist; a restarted one must.
+FIRST_START_PARAMS = {topics.DETECTOR: {'latched_grace': 0.0}}
 
 
 class LaunchError(RuntimeError):
@@ -170,8 +175,11 @@ def launch(opts, log=print, handle_signals=False, watch=None):
             probe.subscribe(DIAGNOSTICS, DiagnosticArray, QoSProfile(depth=50))
             recording = _start_recording(opts, probe, domain, recorder.n_bar)
             for name in NODES:                       # the simulator waits for the others
-                group.start(name, python_node_argv(f'quad_emergency.ros.nodes.{name}', name,
-                                                   params[name]))
+                module = f'quad_emergency.ros.nodes.{name}'
+                first = FIRST_START_PARAMS.get(name)
+                group.start(name, python_node_argv(module, name, params[name]),
+                            first_argv=first and python_node_argv(
+                                module, name, dict(params[name], **first)))
             log(f'launch: {len(NODES)} nodes on ROS_DOMAIN_ID {domain} ({opts.mode})')
             deadline = time.monotonic() + opts.wall_timeout
             while not listener.ended.wait(0.05):

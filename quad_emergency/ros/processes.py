@@ -91,11 +91,16 @@ class ProcessGroup:
 
     # -- starting and watching -----------------------------------------------------------------
 
-    def start(self, name, argv, env=None, cwd=None):
-        """Start ``argv`` as child ``name`` (unique); return its ``subprocess.Popen``."""
+    def start(self, name, argv, env=None, cwd=None, first_argv=None):
+        """Start ``argv`` as child ``name`` (unique); return its ``subprocess.Popen``.
+
+        ``first_argv`` (optional) is this first start's command line only; a :meth:`restart`
+        runs ``argv``.
+        """
         if name in self._children:
             raise ValueError(f'a child called {name!r} exists already')
-        return self._spawn(_Child(name, None, self._keep_lines, (argv, env, cwd)))
+        child = _Child(name, None, self._keep_lines, (argv, env, cwd))
+        return self._spawn(child, first_argv)
 
     def restart(self, name):
         """Start child ``name`` again with its first argv, env and cwd; return the Popen.
@@ -120,8 +125,9 @@ class ProcessGroup:
         """Return how many times child ``name`` was started (1 + its restarts)."""
         return self._children[name].starts
 
-    def _spawn(self, child):
-        argv, env, cwd = child.how
+    def _spawn(self, child, argv=None):
+        how_argv, env, cwd = child.how
+        argv = argv or how_argv
         child.process = subprocess.Popen(argv, env=dict(self.env, **(env or {})), cwd=cwd,
                                          stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                          stderr=subprocess.STDOUT, start_new_session=True)

@@ -130,7 +130,7 @@ class SimulatorNode(Node):
         truth = declare_checked(self, 'truth_period', 0.01, 's', 'between /sim/truth samples',
                                 (1e-4, 10.0))
         self._clock_tick = Every(declare_checked(
-            self, 'clock_period', 0.01, 's', 'between /clock messages (the nodes take their '
+            self, 'clock_period', 0.05, 's', 'between /clock messages (the nodes take their '
             'control times from the sample stamps; /clock serves their timers and logs)',
             (1e-4, 1.0)))
         battery = declare_checked(self, 'battery_period', 0.1, 's',
