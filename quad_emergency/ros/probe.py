@@ -19,6 +19,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 
 from . import convert
@@ -30,12 +31,23 @@ _POLL = 0.02   # s, re-check interval of the discovery waits
 
 
 class _Received:
-    """A message, the receive time (wall clock [s]) and its conversion or MessageError."""
+    """A message, the receive time (wall clock [s]) and its conversion or MessageError.
 
-    __slots__ = ('msg', 'time', 'sample', 'error')
+    On a raw topic (:func:`.convert.takes_raw`) the CDR bytes are kept and turned into the
+    message object only if someone asks for it (:attr:`msg`).
+    """
 
-    def __init__(self, msg, time_s, sample, error):
-        self.msg, self.time, self.sample, self.error = msg, time_s, sample, error
+    __slots__ = ('_msg', 'msg_type', 'time', 'sample', 'error')
+
+    def __init__(self, msg, time_s, sample, error, msg_type=None):
+        self._msg, self.msg_type = msg, msg_type
+        self.time, self.sample, self.error = time_s, sample, error
+
+    @property
+    def msg(self):
+        if isinstance(self._msg, bytes):
+            self._msg = deserialize_message(self._msg, self.msg_type)
+        return self._msg
 
 
 class Probe:
@@ -61,6 +73,7 @@ class Probe:
         self.executor.add_node(self.node)
         self._received = {}
         self._subscriptions = {}
+        self._types = {}
         self._callbacks = {}
         self._publishers = {}
         self._changed = threading.Condition()
@@ -85,8 +98,11 @@ class Probe:
         qos = qos or (profile(topic) if contract else QoSProfile(depth=10))
         self._received[topic] = []
         self._callbacks[topic] = callback
+        raw = contract and convert.takes_raw(topic)      # CDR bytes, as the nodes take them
+        self._types[topic] = msg_type
         self._subscriptions[topic] = self.node.create_subscription(
-            msg_type, topic, lambda msg, info: self._record(topic, msg, contract, info), qos)
+            msg_type, topic, lambda msg, info: self._record(topic, msg, contract, info), qos,
+            raw=raw)
 
     def subscribed(self):
         """Return the topics subscribed so far."""
@@ -94,7 +110,8 @@ class Probe:
 
     def tap(self, callback):
         """Call ``callback(topic, msg, wall_time, info)`` for every message of the subscribed
-        topics, before it is converted and kept (e.g. to record it)."""
+        topics, before it is converted and kept (e.g. to record it); ``msg`` is the CDR bytes
+        on a raw topic (:func:`.convert.takes_raw`), else the message object."""
         self._tap = callback
 
     def freeze(self):
@@ -113,13 +130,14 @@ class Probe:
             sample = error = None
             if contract:
                 try:
-                    sample = convert.from_msg(topic, msg, self.frames, now)
+                    sample = convert.decode(topic, msg, self.frames, now)
                 except (convert.MessageError, NotImplementedError) as exc:
                     error = exc
             callback = self._callbacks.get(topic)
             if callback is not None and sample is not None:
                 callback(topic, sample, now)
-            self._received[topic].append(_Received(msg, now, sample, error))
+            self._received[topic].append(_Received(msg, now, sample, error,
+                                                   self._types[topic]))
             self._changed.notify_all()
 
     def messages(self, topic, raw=False):

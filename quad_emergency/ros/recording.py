@@ -176,9 +176,13 @@ class FlightRecording:
         self._thread.start()
 
     def _typed(self, topic, msg, wall, info):
+        data = msg if isinstance(msg, bytes) else None
         if topic in self.writer.counts:
-            self.writer.write(topic, serialize_message(msg), _ns(wall), _publish_ns(info, wall))
+            self.writer.write(topic, data or serialize_message(msg), _ns(wall),
+                              _publish_ns(info, wall))
         if topic == topics.TRUTH:
+            if data is not None:
+                msg = deserialize_message(data, convert.converter(topic).msg_type)
             for name, derived in self._derived(msg):
                 self.writer.write(name, serialize_message(derived), _ns(wall))
 
