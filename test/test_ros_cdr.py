@@ -127,7 +127,7 @@ def test_malformed_buffers_are_a_message_error_naming_the_topic(topic):
         text = error_of(lambda: convert.decode(topic, bad))
         assert text.startswith(f'{topic}: message = ') and what in text, text
     with pytest.raises(MessageError, match='not taken raw'):
-        convert.decode(topics.SETPOINT, b'\x00\x01\x00\x00')
+        convert.decode(topics.PATH, b'\x00\x01\x00\x00')
 
 
 def test_strings_must_end_in_nul_and_be_utf8():
@@ -147,3 +147,84 @@ def test_clock_bytes_are_the_clock_message():
         data = convert.clock_to_wire(t)
         assert serialization.deserialize_message(data, Clock) == convert.clock_to_msg(t)
         assert convert.clock_from_wire(data) == convert.clock_from_msg(convert.clock_to_msg(t))
+
+
+FAULTS = [signals.FaultStatus(0.01, (), 0.0, detected_at=None, updated_at=None, imu_fault=''),
+          signals.FaultStatus(5.007, (4,), 0.987654321, detected_at=5.005, updated_at=5.005,
+                              imu_fault=''),
+          signals.FaultStatus(7.5, (2, 4), 1.0, detected_at=1.0 / 3.0, updated_at=2.0 / 3.0,
+                              imu_fault='stuck: ü')]
+
+
+@pytest.mark.parametrize('sample', FAULTS, ids=['healthy', 'rotor 4', 'pair, imu fault'])
+def test_fault_status_bytes_are_the_message_and_read_back(sample):
+    from diagnostic_msgs.msg import DiagnosticArray
+    data = convert.encode(topics.FAULT, sample)
+    msg = convert.to_msg(topics.FAULT, sample)
+    assert serialization.deserialize_message(data, DiagnosticArray) == msg
+    via_message = convert.from_msg(topics.FAULT, msg)
+    same(convert.decode(topics.FAULT, data), via_message)
+    same(convert.decode(topics.FAULT, serialization.serialize_message(msg)), via_message)
+
+
+def _no_confidence(m):
+    m.status[0].values = [kv for kv in m.status[0].values if kv.key != 'confidence']
+
+
+FAULT_BAD = {
+    'no status': lambda m: setattr(m, 'status', []),
+    'two statuses': lambda m: m.status.append(m.status[0]),
+    'another status name': lambda m: setattr(m.status[0], 'name', 'battery'),
+    'a missing key': _no_confidence,
+    'a duplicate key': lambda m: m.status[0].values.append(m.status[0].values[0]),
+    'rotor 7': lambda m: setattr(m.status[0].values[0], 'value', '7'),
+    'confidence not a number': lambda m: setattr(m.status[0].values[3], 'value', 'high'),
+}
+
+
+@pytest.mark.parametrize('case', sorted(FAULT_BAD))
+def test_a_bad_fault_status_gives_the_same_error_as_bytes(case):
+    msg = convert.to_msg(topics.FAULT, FAULTS[1])
+    FAULT_BAD[case](msg)
+    data = serialization.serialize_message(msg)
+    assert error_of(lambda: convert.decode(topics.FAULT, data)) == \
+        error_of(lambda: convert.from_msg(topics.FAULT, msg))
+
+
+@SETTINGS
+@given(t=stamps, a=vec3, b=vec3, frames=st.sampled_from(FRAMES))
+def test_setpoint_bytes_are_the_message_and_read_back(t, a, b, frames):
+    from trajectory_msgs.msg import MultiDOFJointTrajectory
+    sample = signals.Setpoint(t, a, b)
+    data = convert.encode(topics.SETPOINT, sample, frames)
+    msg = convert.to_msg(topics.SETPOINT, sample, frames)
+    assert serialization.deserialize_message(data, MultiDOFJointTrajectory) == msg
+    via_message = convert.from_msg(topics.SETPOINT, msg, frames)
+    same(convert.decode(topics.SETPOINT, data, frames), via_message)
+    same(convert.decode(topics.SETPOINT, serialization.serialize_message(msg), frames),
+         via_message)
+
+
+def _second_point(m):
+    m.points.append(m.points[0])
+
+
+SETPOINT_BAD = {
+    'two points': _second_point,
+    'no velocity': lambda m: setattr(m.points[0], 'velocities', []),
+    'another joint': lambda m: setattr(m, 'joint_names', ['rotor_1']),
+    'wrong frame': lambda m: setattr(m.header, 'frame_id', 'odom'),
+    'nan position': lambda m: setattr(m.points[0].transforms[0].translation, 'x', math.nan),
+    'not a rotation': lambda m: setattr(m.points[0].transforms[0].rotation, 'w', 3.0),
+}
+
+
+@pytest.mark.parametrize('case', sorted(SETPOINT_BAD))
+def test_a_bad_setpoint_gives_the_same_error_as_bytes(case):
+    from geometry_msgs.msg import Twist
+    msg = convert.to_msg(topics.SETPOINT, signals.Setpoint(2.0, np.ones(3), np.zeros(3)))
+    msg.points[0].accelerations = [Twist()]          # another writer's field, ignored
+    SETPOINT_BAD[case](msg)
+    data = serialization.serialize_message(msg)
+    assert error_of(lambda: convert.decode(topics.SETPOINT, data)) == \
+        error_of(lambda: convert.from_msg(topics.SETPOINT, msg))

@@ -22,6 +22,7 @@ rclpy.serialization, field by field).
 """
 
 import struct
+from typing import NamedTuple
 
 #: Encapsulation header: CDR (XCDR1), little endian, no options.
 HEADER = b'\x00\x01\x00\x00'
@@ -196,6 +197,137 @@ def read_joint_state(data):
             c.doubles('effort'))
 
 
+class Stamp(NamedTuple):
+    """builtin_interfaces/Time as read from CDR (the message's attribute names)."""
+
+    sec: int
+    nanosec: int
+
+
+class Header(NamedTuple):
+    """std_msgs/Header as read from CDR."""
+
+    stamp: Stamp
+    frame_id: str
+
+
+class KeyValue(NamedTuple):
+    """diagnostic_msgs/KeyValue as read from CDR."""
+
+    key: str
+    value: str
+
+
+class DiagnosticStatus(NamedTuple):
+    """diagnostic_msgs/DiagnosticStatus as read from CDR (``level`` as one byte, as rclpy)."""
+
+    level: bytes
+    name: str
+    message: str
+    hardware_id: str
+    values: list
+
+
+class DiagnosticArray(NamedTuple):
+    """diagnostic_msgs/DiagnosticArray as read from CDR: reads like the message object."""
+
+    header: Header
+    status: list
+
+
+def read_diagnostic_array(data):
+    """Return a :class:`DiagnosticArray` view (the message's fields, read only)."""
+    c = _Cursor(data, 'diagnostic_msgs/DiagnosticArray')
+    sec, nanosec, frame_id = c.header()
+    statuses = []
+    for i in range(c.u32('status')):
+        c.need(1, f'status[{i}].level')
+        level = bytes(c.buf[c.pos:c.pos + 1])
+        c.pos += 1
+        name, message, hardware = (c.string(f'status[{i}].{f}')
+                                   for f in ('name', 'message', 'hardware_id'))
+        values = [KeyValue(c.string(f'status[{i}].values[{k}].key'),
+                           c.string(f'status[{i}].values[{k}].value'))
+                  for k in range(c.u32(f'status[{i}].values'))]
+        statuses.append(DiagnosticStatus(level, name, message, hardware, values))
+    return DiagnosticArray(Header(Stamp(sec, nanosec), frame_id), statuses)
+
+
+class Vector3(NamedTuple):
+    """geometry_msgs/Vector3 as read from CDR."""
+
+    x: float
+    y: float
+    z: float
+
+
+class Quaternion(NamedTuple):
+    """geometry_msgs/Quaternion as read from CDR."""
+
+    x: float
+    y: float
+    z: float
+    w: float
+
+
+class Transform(NamedTuple):
+    """geometry_msgs/Transform as read from CDR."""
+
+    translation: Vector3
+    rotation: Quaternion
+
+
+class Twist(NamedTuple):
+    """geometry_msgs/Twist as read from CDR."""
+
+    linear: Vector3
+    angular: Vector3
+
+
+class TrajectoryPoint(NamedTuple):
+    """trajectory_msgs/MultiDOFJointTrajectoryPoint as read from CDR."""
+
+    transforms: list
+    velocities: list
+    accelerations: list
+    time_from_start: Stamp
+
+
+class MultiDOFJointTrajectory(NamedTuple):
+    """trajectory_msgs/MultiDOFJointTrajectory as read from CDR: reads like the message."""
+
+    header: Header
+    joint_names: list
+    points: list
+
+
+_D7 = struct.Struct('<7d')
+_D6 = struct.Struct('<6d')
+
+
+def read_multi_dof_trajectory(data):
+    """Return a :class:`MultiDOFJointTrajectory` view (the message's fields, read only)."""
+    c = _Cursor(data, 'trajectory_msgs/MultiDOFJointTrajectory')
+    sec, nanosec, frame_id = c.header()
+    names = [c.string(f'joint_names[{i}]') for i in range(c.u32('joint_names'))]
+    points = []
+    for i in range(c.u32('points')):
+        transforms = []
+        for k in range(c.u32(f'points[{i}].transforms')):
+            v = c.unpack(_D7, 8, f'points[{i}].transforms[{k}]')
+            transforms.append(Transform(Vector3(*v[:3]), Quaternion(*v[3:])))
+        twists = []
+        for what in ('velocities', 'accelerations'):
+            items = []
+            for k in range(c.u32(f'points[{i}].{what}')):
+                v = c.unpack(_D6, 8, f'points[{i}].{what}[{k}]')
+                items.append(Twist(Vector3(*v[:3]), Vector3(*v[3:])))
+            twists.append(items)
+        points.append(TrajectoryPoint(transforms, twists[0], twists[1],
+                                      Stamp(*c.unpack(_STAMP, 4, f'points[{i}].time_from_start'))))
+    return MultiDOFJointTrajectory(Header(Stamp(sec, nanosec), frame_id), names, points)
+
+
 def read_clock(data):
     """Return (sec, nanosec) of a rosgraph_msgs/Clock."""
     return _Cursor(data, 'rosgraph_msgs/Clock').unpack(_CLOCK, 4, 'clock')
@@ -271,11 +403,48 @@ def write_joint_state(sec, nanosec, frame_id, names, velocity):
     return out
 
 
+def write_diagnostic_array(sec, nanosec, frame_id, statuses):
+    """Return the CDR bytes of a DiagnosticArray.
+
+    ``statuses``: (level int 0-255, name, message, hardware_id, [(key, value), ...]) each.
+    """
+    out = _prefix(frame_id).bytes(sec, nanosec)
+    out += _pad(out, 4) + _U32.pack(len(statuses))
+    for level, name, message, hardware, values in statuses:
+        out += _pad(out, 4) + bytes([int(level)])
+        for text in (name, message, hardware):
+            out += _pad(out, 4) + _string(text)
+        out += _pad(out, 4) + _U32.pack(len(values))
+        for key, value in values:
+            out += _pad(out, 4) + _string(key)
+            out += _pad(out, 4) + _string(value)
+    return out
+
+
+def write_setpoint_trajectory(sec, nanosec, frame_id, joint_name, position_xyz, velocity_xyz):
+    """Return the CDR bytes of a one-point, one-joint MultiDOFJointTrajectory.
+
+    transforms[0] = (position, identity rotation), velocities[0].linear = velocity (angular
+    0), no accelerations, time_from_start 0: what ``convert.setpoint_to_msg`` builds.
+    """
+    out = _prefix(frame_id).bytes(sec, nanosec)
+    out += _pad(out, 4) + _U32.pack(1)
+    out += _pad(out, 4) + _string(joint_name)
+    out += _pad(out, 4) + _U32.pack(1) + _U32.pack(1)        # one point, one transform
+    out += _pad(out, 8) + _D7.pack(*position_xyz, 0.0, 0.0, 0.0, 1.0)
+    out += _U32.pack(1)                                      # one velocity
+    out += _pad(out, 8) + _D6.pack(*velocity_xyz, 0.0, 0.0, 0.0)
+    return out + _U32.pack(0) + _STAMP.pack(0, 0)            # no acceleration, t = 0
+
+
 def write_clock(sec, nanosec):
     """Return the CDR bytes of a rosgraph_msgs/Clock."""
     return HEADER + _CLOCK.pack(sec, nanosec)
 
 
-__all__ = ['CdrError', 'HEADER', 'joint_state_layout', 'read_clock', 'read_imu',
-           'read_joint_state', 'read_odometry', 'write_clock', 'write_imu', 'write_joint_state',
-           'write_odometry']
+__all__ = ['CdrError', 'DiagnosticArray', 'DiagnosticStatus', 'HEADER', 'Header', 'KeyValue',
+           'MultiDOFJointTrajectory', 'Quaternion', 'Stamp', 'Transform', 'TrajectoryPoint',
+           'Twist', 'Vector3', 'joint_state_layout', 'read_clock', 'read_diagnostic_array',
+           'read_imu', 'read_joint_state', 'read_multi_dof_trajectory', 'read_odometry',
+           'write_clock', 'write_diagnostic_array', 'write_imu', 'write_joint_state',
+           'write_odometry', 'write_setpoint_trajectory']

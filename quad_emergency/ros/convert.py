@@ -453,6 +453,17 @@ def setpoint_to_msg(sample, frames=DEFAULT_FRAMES):
     return _header(msg, sample.t, frames.map)
 
 
+def setpoint_to_wire(sample, frames=DEFAULT_FRAMES):
+    """Return the CDR bytes of :func:`setpoint_to_msg` (see :mod:`.cdr`)."""
+    return cdr.write_setpoint_trajectory(*stamp_parts(sample.t), frames.map, frames.base,
+                                         _floats(sample.pos_w, 3), _floats(sample.vel_w, 3))
+
+
+def setpoint_from_wire(data, frames=DEFAULT_FRAMES, topic=topics.SETPOINT):
+    """Return the Setpoint of a MultiDOFJointTrajectory in CDR bytes (the message's checks)."""
+    return setpoint_from_msg(_read(topic, cdr.read_multi_dof_trajectory, data), frames, topic)
+
+
 def setpoint_from_msg(msg, frames=DEFAULT_FRAMES, topic=topics.SETPOINT):
     """Return the Setpoint of a one-point, one-joint MultiDOFJointTrajectory."""
     r = _Reader(topic)
@@ -644,6 +655,23 @@ def fault_status_to_msg(sample):
 
     Level ERROR with a declared failure, else WARN while the IMU is not trusted, else OK.
     """
+    return _diagnostic_array(*_fault_parts(sample))
+
+
+def fault_status_to_wire(sample):
+    """Return the CDR bytes of :func:`fault_status_to_msg` (see :mod:`.cdr`)."""
+    t, name, level, message, values = _fault_parts(sample)
+    return cdr.write_diagnostic_array(*stamp_parts(t), '',
+                                      [(level, name, message, '', list(values.items()))])
+
+
+def fault_status_from_wire(data, topic=topics.FAULT):
+    """Return the FaultStatus of a DiagnosticArray in CDR bytes (checks of the message path)."""
+    return fault_status_from_msg(_read(topic, cdr.read_diagnostic_array, data), topic)
+
+
+def _fault_parts(sample):
+    """Return (t, status name, level, message, values) of a FaultStatus's DiagnosticArray."""
     if sample.failed_rotors:
         level = signals.ERROR
         message = (f'rotor(s) {_rotors_text(sample.failed_rotors)} failed '
@@ -652,12 +680,12 @@ def fault_status_to_msg(sample):
         level, message = signals.WARN, f'IMU not trusted: {sample.imu_fault}'
     else:
         level, message = signals.OK, 'no rotor failure'
-    return _diagnostic_array(sample.t, FAULT_STATUS_NAME, level, message, {
+    return sample.t, FAULT_STATUS_NAME, level, message, {
         'failed_rotors': _rotors_text(sample.failed_rotors),
         'detected_at': _real_text(sample.detected_at),
         'updated_at': _real_text(sample.updated_at),
         'confidence': _real_text(sample.confidence),
-        'imu_fault': sample.imu_fault})
+        'imu_fault': sample.imu_fault}
 
 
 def fault_status_from_msg(msg, topic=topics.FAULT):
@@ -811,9 +839,13 @@ def _converters():
         T.BATTERY: Converter(BatteryState, lambda s, f, t: battery_to_msg(s),
                              lambda m, f, t: battery_from_msg(m)),
         T.SETPOINT: Converter(MultiDOFJointTrajectory, lambda s, f, t: setpoint_to_msg(s, f),
-                              lambda m, f, t: setpoint_from_msg(m, f)),
+                              lambda m, f, t: setpoint_from_msg(m, f),
+                              lambda s, f, t: setpoint_to_wire(s, f),
+                              lambda d, f, t: setpoint_from_wire(d, f)),
         T.FAULT: Converter(DiagnosticArray, lambda s, f, t: fault_status_to_msg(s),
-                           lambda m, f, t: fault_status_from_msg(m)),
+                           lambda m, f, t: fault_status_from_msg(m),
+                           lambda s, f, t: fault_status_to_wire(s),
+                           lambda d, f, t: fault_status_from_wire(d)),
         T.TRIM: Converter(DiagnosticArray, lambda s, f, t: trim_status_to_msg(s),
                           lambda m, f, t: trim_status_from_msg(m)),
         T.STATUS: Converter(DiagnosticArray, lambda s, f, t: component_status_to_msg(s),

@@ -103,7 +103,8 @@ class SimulatorNode(Node):
         self._detector_t = None                 # stamp of the detector's newest status
         if self.mode == 'lockstep' and self.max_detector_lag > 0.0:
             self.create_subscription(convert.converter(FAULT).msg_type, FAULT,
-                                     self._detector_status, profile(FAULT))
+                                     self._detector_status, profile(FAULT),
+                                     raw=convert.takes_raw(FAULT))
         self.stats = {'mode': self.mode, 'periods': 0, 'deadline_misses': 0, 'resends': 0,
                       'round_trip_ms': [], 'command_age_ms': [], 'step_wall_ms': []}
 
