@@ -101,3 +101,20 @@ def test_exit_on_config_error_prints_one_line_and_exits_2(capsys):
         params.exit_on_config_error('mission', params.ParameterError('bad\nvalue'))
     assert info.value.code == 2
     assert capsys.readouterr().err == 'mission: configuration error: bad value\n'
+
+
+def test_the_simulators_graph_nodes_name_contract_nodes_and_their_endpoints():
+    from quad_emergency.core import topics
+    from quad_emergency.ros.nodes.simulator import contract_endpoints, parse_nodes
+    from quad_emergency.ros.params import ParameterError
+    others = tuple(n for n in topics.NODES if n != topics.SIMULATOR)
+    assert parse_nodes(','.join(others)) == others and parse_nodes('') == ()
+    with pytest.raises(ParameterError, match="'graph_nodes': unknown node.*planner_x"):
+        parse_nodes('fault_detector, planner_x')
+    with pytest.raises(ParameterError, match='unknown node'):
+        parse_nodes('simulator')
+    full = contract_endpoints(topics.NODES)
+    assert full[topics.PLAN_REQUEST] == (1, 2)          # guidance -> selector, planner
+    assert full[topics.STATUS] == (2, 1)                # selector, planner -> guidance
+    assert topics.DIAGNOSTICS not in full and topics.GVD not in full    # nobody in the graph
+    assert topics.PATH not in contract_endpoints((topics.SIMULATOR, topics.PLANNER))

@@ -20,7 +20,8 @@ in-process bus steps) with its own loop instead of a timer, in one of two modes:
     age and the odometry -> command round trip, in the ``stats_file`` JSON).
 
 Before the first step it waits (``graph_timeout``) until every contract subscriber of its
-sensor topics and a publisher of /quad/rotor_command are matched, then holds t = 0 (re-sending
+sensor topics and a publisher of /quad/rotor_command are matched (and, for the nodes named in
+``graph_nodes``, every contract topic among them is in the graph), then holds t = 0 (re-sending
 the first samples) until the first command arrives. The scenario: start in 4-rotor hover at
 ``start``, ``failed_rotors`` (e.g. '4' or '2,4'; '' for none) stop at ``failure_time``.
 After touchdown it keeps stepping for ``linger`` seconds, then idles until shut down.
@@ -40,8 +41,8 @@ from ...core.components import Every, SimulatorComponent
 from ...core.fileio import ConfigError
 from ...core.scenario import Scenario, initial_state
 from ...core.sim import Simulator, sim_config_from_mapping
-from ...core.topics import (BY_NAME, CLOCK, FAULT, ODOM, ROTOR_COMMAND, SIMULATOR, TOUCHDOWN,
-                            TRUTH)
+from ...core.topics import (BY_NAME, CLOCK, EVERY_NODE, FAULT, NODES, ODOM, ROTOR_COMMAND,
+                            SIMULATOR, TOPICS, TOUCHDOWN, TRUTH)
 from .. import convert
 from ..executor import DrainingExecutor
 from ..node import (CONFIG_ERRORS, InputGuard, declare_frames, finish_node_process,
@@ -69,6 +70,29 @@ def parse_rotors(text, name='failed_rotors'):
     except ValueError:
         raise ParameterError(f"parameter '{name}': expected rotor numbers like '4' or '2,4', "
                              f'got {text!r}') from None
+
+
+def parse_nodes(text, name='graph_nodes'):
+    """Return the node names of a comma-separated parameter (contract nodes only)."""
+    nodes = tuple(n.strip() for n in str(text).split(',') if n.strip())
+    unknown = [n for n in nodes if n not in NODES or n == SIMULATOR]
+    if unknown:
+        raise ParameterError(f"parameter '{name}': unknown node(s) {', '.join(unknown)}; "
+                             f"expected some of {', '.join(n for n in NODES if n != SIMULATOR)}")
+    return nodes
+
+
+def contract_endpoints(nodes):
+    """Return {topic: (publishers, subscribers)} the contract gives between ``nodes``."""
+    out = {}
+    for row in TOPICS:
+        if row.publisher == EVERY_NODE:
+            continue
+        pubs = sum(n in nodes for n in (p.strip() for p in row.publisher.split(',')))
+        subs = sum(n in nodes for n in row.subscribers)
+        if pubs and subs:
+            out[row.name] = (pubs, subs)
+    return out
 
 
 def _control_rate():
@@ -154,6 +178,10 @@ class SimulatorNode(Node):
                                              'lockstep: wall time without a command that ends '
                                              'the run (before the first command and detector '
                                              'heartbeat: graph_timeout)', (0.1, 3600.0))
+        self.graph_nodes = parse_nodes(declare_checked(self, 'graph_nodes', '', description=(
+            "other nodes of the contract, e.g. 'fault_detector,trim_controller' (the launcher "
+            "names all five): t = 0 holds until every contract topic between them and the "
+            "simulator shows its publishers and subscribers in the graph")))
         self.truth_subscribers = declare_checked(self, 'truth_subscribers', 0,
                                                  description='recorders of /sim/truth to wait '
                                                              'for before the first step')
@@ -216,9 +244,16 @@ class SimulatorNode(Node):
         self._executor.spin_once(timeout_sec=max(0.0, timeout))
 
     def wait_for_graph(self):
-        """Wait until the contract's subscribers of the sensors and a commander are matched."""
+        """Wait until the contract's subscribers of the sensors and a commander are matched.
+
+        With ``graph_nodes``, also until every contract topic among those nodes and the
+        simulator shows all its publishers and subscribers in the graph: discovery between two
+        other nodes (the guidance's plan request and the selector, say) takes up to a second,
+        and a flight started before it would wait that long for its landing spot.
+        """
         need = {name: len(BY_NAME[name].subscribers) for name in self.component.outputs}
         need[TRUTH] = self.truth_subscribers
+        among = contract_endpoints(self.graph_nodes + (SIMULATOR,)) if self.graph_nodes else {}
         deadline = time.monotonic() + self.graph_timeout
         while True:
             missing = [f'{name} ({self._outputs[name].get_subscription_count()}/{n} '
@@ -226,6 +261,11 @@ class SimulatorNode(Node):
                        if self._outputs[name].get_subscription_count() < n]
             if self.count_publishers(ROTOR_COMMAND) < 1:
                 missing.append(f'{ROTOR_COMMAND} (no publisher)')
+            for name, (pubs, subs) in among.items():
+                seen = (self.count_publishers(name), self.count_subscribers(name))
+                if seen[0] < pubs or seen[1] < subs:
+                    missing.append(f'{name} ({seen[0]}/{pubs} publishers, {seen[1]}/{subs} '
+                                   f'subscribers in the graph)')
             if not missing:
                 return
             if time.monotonic() > deadline:
