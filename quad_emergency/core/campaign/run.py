@@ -23,7 +23,7 @@ from .sampling import PARAMETER_COLUMNS, plant_of, rotor_label, rotor_set, sampl
 
 #: The result columns of a row: (name, unit, what).
 RESULTS = (
-    ('outcome', '-', 'landed, crashed, collision, diverged, timeout (core.scenario)'),
+    ('outcome', '-', 'landed, crashed, collision, diverged, airborne (core.scenario)'),
     ('phase', '-', 'last phase of the guidance (HOLD ... TOUCHDOWN, SAFE_HOLD)'),
     ('refusal', '-', 'code of the last refusal of the spot selector or planner, or empty'),
     ('fault_injected_at', 's', 'time the rotor failed in the simulator'),
