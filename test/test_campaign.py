@@ -234,3 +234,23 @@ def test_rotor_thrust_scale_lifts_by_its_excess_times_g(vehicle):
             sim.step(speeds)
         vz = sim.state[5]
         assert vz == pytest.approx((scale - 1.0) * vehicle.gravity * 0.01, rel=2e-3, abs=1e-6)
+
+
+def test_a_run_that_raises_is_a_row_of_its_own_not_the_end_of_the_campaign(config,
+                                                                           monkeypatch, tmp_path):
+    import pyarrow as pa
+    from quad_emergency.campaign.store import schema
+    from quad_emergency.core.campaign import run as campaign_run
+
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError('a bug\n in the run')
+
+    monkeypatch.setattr('quad_emergency.core.mission.run_mission', broken)
+    row = campaign_run.run_one(config, 5, 3, RunCache())
+    assert row['outcome'] == campaign_run.ERROR
+    assert row['error'] == 'ZeroDivisionError: a bug in the run'
+    assert row['run'] == 3 and math.isnan(row['peak_tilt']) and row['declared_early'] is False
+    assert row['wall_time'] >= 0.0
+    table = pa.Table.from_pylist([{c: row[c] for c in campaign_run.ROW_COLUMNS}],
+                                 schema=schema())       # stores like any other row
+    assert table.num_rows == 1

@@ -23,7 +23,8 @@ from .sampling import PARAMETER_COLUMNS, plant_of, rotor_label, rotor_set, sampl
 
 #: The result columns of a row: (name, unit, what).
 RESULTS = (
-    ('outcome', '-', 'landed, crashed, collision, diverged, airborne (core.scenario)'),
+    ('outcome', '-', 'landed, crashed, collision, diverged, airborne (core.scenario); error: '
+                     'the run raised (error says what)'),
     ('phase', '-', 'last phase of the guidance (HOLD ... TOUCHDOWN, SAFE_HOLD)'),
     ('refusal', '-', 'code of the last refusal of the spot selector or planner, or empty'),
     ('fault_injected_at', 's', 'time the rotor failed in the simulator'),
@@ -49,7 +50,7 @@ RESULTS = (
     ('energy_used', 'J', 'motor energy of the whole run'),
     ('battery_left', 'J', 'battery_energy - energy_used at the end'),
     ('sim_time', 's', 'simulated time'),
-    ('error', '-', 'message of a divergence, or empty'),
+    ('error', '-', 'message of a divergence or of what the run raised, or empty'),
     ('planning_ms', 'ms', 'wall time of the spot selector and the planner'),
     ('wall_time', 's', 'wall time of the run (set-up included)'),
 )
@@ -152,19 +153,41 @@ def run_one(config, seed, index, cache=None):
     cache = cache or WORKER_CACHE
     params = sample(config, seed, index, cache)
     vehicle, base_sim, mission_cfg, landing_cfg = cache.context(config)
-    plant = plant_of(params, vehicle, base_sim)
-    map_file = map_file_of(config, params['map'], cache)
-    rotors = rotor_set(params['failed_rotor'])
-    result, mission = run_mission(
-        map_file, (params['start_x'], params['start_y'], params['start_z']), rotors,
-        params['failure_time'], config.duration, vehicle, mission_cfg, landing_cfg,
-        sim_config=plant.sim, seed=params['sim_seed'], slow_latency=config.planning_latency,
-        plant_vehicle=plant.vehicle, site=cache.site(map_file, landing_cfg.resolution),
-        schedules=cache.gain_schedules(config), obstacle_map=cache.maps[map_file])
     row = dict(params)
-    row.update(score(result, mission, params, rotors))
+    try:
+        plant = plant_of(params, vehicle, base_sim)
+        map_file = map_file_of(config, params['map'], cache)
+        rotors = rotor_set(params['failed_rotor'])
+        result, mission = run_mission(
+            map_file, (params['start_x'], params['start_y'], params['start_z']), rotors,
+            params['failure_time'], config.duration, vehicle, mission_cfg, landing_cfg,
+            sim_config=plant.sim, seed=params['sim_seed'],
+            slow_latency=config.planning_latency, plant_vehicle=plant.vehicle,
+            site=cache.site(map_file, landing_cfg.resolution),
+            schedules=cache.gain_schedules(config), obstacle_map=cache.maps[map_file])
+        row.update(score(result, mission, params, rotors))
+    except Exception as exc:       # noqa: BLE001 - the run is recorded as failed, not lost
+        # A run that raises (a bug, or a sampled plant the code cannot handle) would end the
+        # campaign, and --resume would raise on it again: it becomes a row of its own.
+        row.update(failed_run(exc))
     row['wall_time'] = time.perf_counter() - wall0
     return row
+
+
+#: The outcome of a run whose code raised (see :func:`failed_run`).
+ERROR = 'error'
+_TEXT_RESULTS = ('outcome', 'phase', 'refusal', 'isolated_rotor', 'declared_rotors', 'error')
+_BOOL_RESULTS = ('declared_early', 'wrong_isolation')
+
+
+def failed_run(exc):
+    """Return the result columns of a run that raised ``exc``: outcome 'error', the message in
+    ``error``, no figures (NaN, empty text, False)."""
+    out = {name: ('' if name in _TEXT_RESULTS else False if name in _BOOL_RESULTS else math.nan)
+           for name in RESULT_COLUMNS if name != 'wall_time'}
+    out['outcome'] = ERROR
+    out['error'] = f'{type(exc).__name__}: {" ".join(str(exc).split())}'
+    return out
 
 
 def score(result, mission, params, rotors):
