@@ -166,3 +166,15 @@ def test_the_supervisor_restarts_with_a_doubling_backoff_then_gives_up():
         group.wait('vital')
         with pytest.raises(NodeLost, match=r'node vital exited with code 1 \(policy: fatal\)'):
             supervisor.check()
+
+
+def test_launch_refuses_an_out_that_is_a_file_before_starting_anything(tmp_path):
+    from quad_emergency.core.vehicle import _find_data_file
+    from quad_emergency.ros.launcher import LaunchError, LaunchOptions, launch
+    afile = tmp_path / 'not_a_folder'
+    afile.write_text('x')
+    opts = LaunchOptions(map_file=_find_data_file('maps', 'single_box.yaml'),
+                         start=(20.0, 20.0, 30.0), out=str(afile))
+    with pytest.raises(LaunchError, match='is an existing file, not a folder'):
+        launch(opts, log=lambda *_: None)
+    assert afile.read_text() == 'x'

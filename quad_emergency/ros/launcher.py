@@ -153,6 +153,10 @@ def launch(opts, log=print, handle_signals=False, watch=None):
     from .probe import Probe
     obstacle_map = load_map(opts.map_file)
     vehicle = load_vehicle(opts.vehicle_file or None)
+    if opts.out:
+        if os.path.exists(opts.out) and not os.path.isdir(opts.out):
+            raise LaunchError(f'out: {opts.out!r} is an existing file, not a folder')
+        os.makedirs(opts.out, exist_ok=True)     # as the CLI does: the outputs go in there
     scenario, recorder, listener = flight_scoring(opts, obstacle_map, vehicle)
     supervisor = None
     lock = None
