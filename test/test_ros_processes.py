@@ -178,3 +178,29 @@ def test_launch_refuses_an_out_that_is_a_file_before_starting_anything(tmp_path)
     with pytest.raises(LaunchError, match='is an existing file, not a folder'):
         launch(opts, log=lambda *_: None)
     assert afile.read_text() == 'x'
+
+
+def test_the_launch_points_fast_dds_at_the_shipped_profile_which_it_accepts(monkeypatch):
+    import os
+    import subprocess
+    from quad_emergency.ros.launcher import FASTDDS_PROFILE_VARIABLES, use_fastdds_profile
+    for name in FASTDDS_PROFILE_VARIABLES:
+        monkeypatch.delenv(name, raising=False)
+    use_fastdds_profile()
+    path = os.environ[FASTDDS_PROFILE_VARIABLES[0]]
+    assert path.endswith(os.path.join('config', 'fastdds.xml')) and os.path.isfile(path)
+    assert all(os.environ[name] == path for name in FASTDDS_PROFILE_VARIABLES)
+    monkeypatch.setenv(FASTDDS_PROFILE_VARIABLES[0], '/mine.xml')   # the user's own: kept
+    use_fastdds_profile()
+    assert os.environ[FASTDDS_PROFILE_VARIABLES[0]] == '/mine.xml'
+    # Fast DDS parses it: a reliable publisher is created without an XML parser error
+    code = ('import rclpy; from std_msgs.msg import Int32; rclpy.init(); '
+            'n = rclpy.create_node("xml_check"); n.create_publisher(Int32, "/x", 1); '
+            'n.destroy_node(); rclpy.shutdown()')
+    env = dict(os.environ, **{name: path for name in FASTDDS_PROFILE_VARIABLES},
+               ROS_DOMAIN_ID=str(domain.reserve_domain_id()[0]))
+    done = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True, text=True,
+                          timeout=60)
+    log = done.stdout + done.stderr                  # Fast DDS logs its errors to stdout
+    assert done.returncode == 0, log
+    assert 'XMLPARSER' not in log and 'Error' not in log, log

@@ -60,6 +60,24 @@ class LaunchOptions:
     record: bool = True                # write every topic to OUT/flight.mcap (ros/recording.py)
 
 
+#: Environment variables Fast DDS 2 (Jazzy) and 3 read their XML profiles file from.
+FASTDDS_PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+
+
+def use_fastdds_profile():
+    """Point this process and its children at config/fastdds.xml (the heartbeat period).
+
+    Left alone if the user set a profiles file already. Set before any participant of the
+    launch exists (the probe's, the nodes'), which read it when they are created.
+    """
+    if any(os.environ.get(name) for name in FASTDDS_PROFILE_VARIABLES):
+        return
+    from ..core.vehicle import _find_data_file
+    path = _find_data_file('config', 'fastdds.xml')
+    for name in FASTDDS_PROFILE_VARIABLES:
+        os.environ[name] = path
+
+
 def node_parameters(opts):
     """Return ``{node: {parameter: value}}`` for the six nodes of a launch."""
     common = {'vehicle_file': opts.vehicle_file}
@@ -153,6 +171,7 @@ def launch(opts, log=print, handle_signals=False, watch=None):
     from .probe import Probe
     obstacle_map = load_map(opts.map_file)
     vehicle = load_vehicle(opts.vehicle_file or None)
+    use_fastdds_profile()
     if opts.out:
         if os.path.exists(opts.out) and not os.path.isdir(opts.out):
             raise LaunchError(f'out: {opts.out!r} is an existing file, not a folder')
