@@ -20,14 +20,9 @@ import glob
 import json
 import os
 
-from ..core.campaign.run import ROW_COLUMNS
+from ..core.campaign.run import BOOL_COLUMNS, INT_COLUMNS, ROW_COLUMNS, STRING_COLUMNS
 from ..core.fileio import ConfigError
 
-#: Columns stored as strings, booleans and 64-bit integers; every other one is float64.
-STRING_COLUMNS = ('map', 'failed_rotor', 'outcome', 'phase', 'refusal', 'isolated_rotor',
-                  'declared_rotors', 'error')
-BOOL_COLUMNS = ('declared_early', 'wrong_isolation')
-INT_COLUMNS = ('run', 'sim_seed')
 META = 'campaign.json'
 TABLE = 'runs.parquet'
 PARTS = 'parts'

@@ -128,7 +128,7 @@ def read_odometry(data):
     return sec, nanosec, frame_id, child, v[0:3], v[3:7], v[43:46], v[46:49]
 
 
-class _JointStateLayout:
+class JointStateLayout:
     """One exact JointState layout (frame id, names, velocities only), read in one unpack.
 
     The common case of the rotor topics: a message that matches is read by one struct call
@@ -172,24 +172,15 @@ def _str_fmt(text, offset):
     return f'{-offset % 4}xI{len(text.encode()) + 1}s'
 
 
-_JOINT_LAYOUTS = {}
+def read_joint_state(data, layout=None):
+    """Return (sec, nanosec, frame_id, names, position, velocity, effort) of a JointState.
 
-
-def joint_state_layout(frame_id, names):
-    """Register the usual layout of a JointState topic (frame id, names) for fast reading."""
-    key = (frame_id, tuple(names))
-    if key not in _JOINT_LAYOUTS:
-        _JOINT_LAYOUTS[key] = _JointStateLayout(frame_id, names)
-
-
-def read_joint_state(data):
-    """Return (sec, nanosec, frame_id, names, position, velocity, effort) of a JointState."""
-    if data[:2] == HEADER[:2]:
-        buf = memoryview(data)[_HEADER_LEN:]
-        for layout in _JOINT_LAYOUTS.values():
-            fields = layout.read(buf)
-            if fields is not None:
-                return fields
+    ``layout`` (a :class:`JointStateLayout`): the usual layout of the topic, tried first.
+    """
+    if layout is not None and data[:2] == HEADER[:2]:
+        fields = layout.read(memoryview(data)[_HEADER_LEN:])
+        if fields is not None:
+            return fields
     c = _Cursor(data, 'sensor_msgs/JointState')
     sec, nanosec, frame_id = c.header()
     names = [c.string(f'name[{i}]') for i in range(c.u32('name'))]
@@ -444,7 +435,7 @@ def write_clock(sec, nanosec):
 
 __all__ = ['CdrError', 'DiagnosticArray', 'DiagnosticStatus', 'HEADER', 'Header', 'KeyValue',
            'MultiDOFJointTrajectory', 'Quaternion', 'Stamp', 'Transform', 'TrajectoryPoint',
-           'Twist', 'Vector3', 'joint_state_layout', 'read_clock', 'read_diagnostic_array',
+           'Twist', 'Vector3', 'JointStateLayout', 'read_clock', 'read_diagnostic_array',
            'read_imu', 'read_joint_state', 'read_multi_dof_trajectory', 'read_odometry',
            'write_clock', 'write_diagnostic_array', 'write_imu', 'write_joint_state',
            'write_odometry', 'write_setpoint_trajectory']

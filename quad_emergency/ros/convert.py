@@ -43,7 +43,7 @@ from . import cdr
 #: Joint names of the four rotors in sensor_msgs/JointState, rotor i at index i - 1.
 ROTOR_NAMES = ('rotor_1', 'rotor_2', 'rotor_3', 'rotor_4')
 _ROTOR_NAME_LIST = list(ROTOR_NAMES)
-cdr.joint_state_layout('', ROTOR_NAMES)
+_ROTOR_LAYOUT = cdr.JointStateLayout('', ROTOR_NAMES)    # what the nodes publish: one unpack
 #: Largest accepted | |q| - 1 | of a quaternion in a message.
 QUAT_NORM_TOLERANCE = 1e-3
 #: DiagnosticStatus names of the FaultStatus and TrimStatus arrays.
@@ -313,9 +313,14 @@ def imu_from_wire(data, frames=DEFAULT_FRAMES, topic=topics.IMU):
     return _imu_sample(_Reader(topic), frames, *_read(topic, cdr.read_imu, data))
 
 
+def _body_velocity(sample):
+    """Return an OdometrySample's velocity in the body frame [m/s] (REP-105 twist.linear)."""
+    return quat_to_rotmat(sample.quat_wxyz).T @ np.asarray(sample.vel_w, dtype=float)
+
+
 def odometry_to_msg(sample, frames=DEFAULT_FRAMES):
     """Return the nav_msgs/Odometry of an OdometrySample; twist in the body frame (REP-105)."""
-    vel_b = quat_to_rotmat(sample.quat_wxyz).T @ np.asarray(sample.vel_w, dtype=float)
+    vel_b = _body_velocity(sample)
     msg = _header(Odometry(child_frame_id=frames.base), sample.t, frames.map)
     msg.pose.pose = Pose(position=_point(sample.pos_w), orientation=_quat_msg(sample.quat_wxyz))
     msg.twist.twist = Twist(linear=_vector3(vel_b), angular=_vector3(sample.omega_b))
@@ -325,9 +330,9 @@ def odometry_to_msg(sample, frames=DEFAULT_FRAMES):
 def odometry_to_wire(sample, frames=DEFAULT_FRAMES):
     """Return the CDR bytes of :func:`odometry_to_msg` (see :mod:`.cdr`)."""
     w, x, y, z = _floats(sample.quat_wxyz, 4)
-    vel_b = quat_to_rotmat(sample.quat_wxyz).T @ np.asarray(sample.vel_w, dtype=float)
     return cdr.write_odometry(*stamp_parts(sample.t), frames.map, frames.base,
-                              _floats(sample.pos_w, 3), (x, y, z, w), _floats(vel_b, 3),
+                              _floats(sample.pos_w, 3), (x, y, z, w),
+                              _floats(_body_velocity(sample), 3),
                               _floats(sample.omega_b, 3))
 
 
@@ -357,20 +362,24 @@ def odometry_from_wire(data, frames=DEFAULT_FRAMES, topic=topics.ODOM):
     return _odometry_sample(_Reader(topic), frames, *_read(topic, cdr.read_odometry, data))
 
 
-def rotor_speeds_to_msg(sample):
-    """Return the sensor_msgs/JointState of RotorSpeeds (velocity [rad/s] of rotor_1..4)."""
-    speeds = [float(v) for v in sample.speeds]
+def _rotor_speed_values(sample):
+    """Return the four speeds [rad/s] of RotorSpeeds as floats (ValueError for another count)."""
+    speeds = tuple(map(float, sample.speeds))
     if len(speeds) != len(ROTOR_NAMES):
         raise ValueError(f'expected {len(ROTOR_NAMES)} rotor speeds, got {len(speeds)}')
-    return _header(JointState(name=list(ROTOR_NAMES), velocity=speeds), sample.t, '')
+    return speeds
+
+
+def rotor_speeds_to_msg(sample):
+    """Return the sensor_msgs/JointState of RotorSpeeds (velocity [rad/s] of rotor_1..4)."""
+    return _header(JointState(name=list(ROTOR_NAMES), velocity=list(_rotor_speed_values(sample))),
+                   sample.t, '')
 
 
 def rotor_speeds_to_wire(sample):
     """Return the CDR bytes of :func:`rotor_speeds_to_msg` (see :mod:`.cdr`)."""
-    speeds = tuple(map(float, sample.speeds))
-    if len(speeds) != len(ROTOR_NAMES):
-        raise ValueError(f'expected {len(ROTOR_NAMES)} rotor speeds, got {len(speeds)}')
-    return cdr.write_joint_state(*stamp_parts(sample.t), '', ROTOR_NAMES, speeds)
+    return cdr.write_joint_state(*stamp_parts(sample.t), '', ROTOR_NAMES,
+                                 _rotor_speed_values(sample))
 
 
 def _rotor_speeds_sample(r, sec, nanosec, frame_id, names, velocity):
@@ -398,7 +407,8 @@ def rotor_speeds_from_msg(msg, topic=topics.ROTOR_SPEEDS):
 
 def rotor_speeds_from_wire(data, topic=topics.ROTOR_SPEEDS):
     """Return the RotorSpeeds of a sensor_msgs/JointState in CDR bytes."""
-    sec, nanosec, frame_id, names, _, velocity, _ = _read(topic, cdr.read_joint_state, data)
+    sec, nanosec, frame_id, names, _, velocity, _ = _read(
+        topic, lambda d: cdr.read_joint_state(d, _ROTOR_LAYOUT), data)
     return _rotor_speeds_sample(_Reader(topic), sec, nanosec, frame_id, names, velocity)
 
 

@@ -73,7 +73,6 @@ class Probe:
         self.executor.add_node(self.node)
         self._received = {}
         self._subscriptions = {}
-        self._types = {}
         self._callbacks = {}
         self._publishers = {}
         self._changed = threading.Condition()
@@ -99,10 +98,9 @@ class Probe:
         self._received[topic] = []
         self._callbacks[topic] = callback
         raw = contract and convert.takes_raw(topic)      # CDR bytes, as the nodes take them
-        self._types[topic] = msg_type
         self._subscriptions[topic] = self.node.create_subscription(
-            msg_type, topic, lambda msg, info: self._record(topic, msg, contract, info), qos,
-            raw=raw)
+            msg_type, topic,
+            lambda msg, info: self._record(topic, msg, contract, info, msg_type), qos, raw=raw)
 
     def subscribed(self):
         """Return the topics subscribed so far."""
@@ -120,7 +118,7 @@ class Probe:
         with self._changed:
             self._frozen = True
 
-    def _record(self, topic, msg, contract, info=None):
+    def _record(self, topic, msg, contract, info=None, msg_type=None):
         with self._changed:                 # one message at a time, all or nothing (freeze)
             if self._frozen:
                 return
@@ -136,8 +134,7 @@ class Probe:
             callback = self._callbacks.get(topic)
             if callback is not None and sample is not None:
                 callback(topic, sample, now)
-            self._received[topic].append(_Received(msg, now, sample, error,
-                                                   self._types[topic]))
+            self._received[topic].append(_Received(msg, now, sample, error, msg_type))
             self._changed.notify_all()
 
     def messages(self, topic, raw=False):

@@ -56,6 +56,11 @@ RESULTS = (
 )
 RESULT_COLUMNS = tuple(name for name, _, _ in RESULTS)
 ROW_COLUMNS = PARAMETER_COLUMNS + RESULT_COLUMNS
+#: Columns stored as strings, booleans and 64-bit integers; every other one is float64.
+STRING_COLUMNS = ('map', 'failed_rotor', 'outcome', 'phase', 'refusal', 'isolated_rotor',
+                  'declared_rotors', 'error')
+BOOL_COLUMNS = ('declared_early', 'wrong_isolation')
+INT_COLUMNS = ('run', 'sim_seed')
 #: Columns that depend on the machine's wall clock (left out when tables are compared).
 WALL_COLUMNS = ('planning_ms', 'wall_time')
 #: The outcome of a successful run.
@@ -176,14 +181,12 @@ def run_one(config, seed, index, cache=None):
 
 #: The outcome of a run whose code raised (see :func:`failed_run`).
 ERROR = 'error'
-_TEXT_RESULTS = ('outcome', 'phase', 'refusal', 'isolated_rotor', 'declared_rotors', 'error')
-_BOOL_RESULTS = ('declared_early', 'wrong_isolation')
 
 
 def failed_run(exc):
     """Return the result columns of a run that raised ``exc``: outcome 'error', the message in
     ``error``, no figures (NaN, empty text, False)."""
-    out = {name: ('' if name in _TEXT_RESULTS else False if name in _BOOL_RESULTS else math.nan)
+    out = {name: ('' if name in STRING_COLUMNS else False if name in BOOL_COLUMNS else math.nan)
            for name in RESULT_COLUMNS if name != 'wall_time'}
     out['outcome'] = ERROR
     out['error'] = f'{type(exc).__name__}: {" ".join(str(exc).split())}'
@@ -279,6 +282,6 @@ def write_plant(config, params, path, cache=None):
     return write_plant_file(plant, path, header, vehicle, None)
 
 
-__all__ = ['RESULTS', 'RESULT_COLUMNS', 'ROW_COLUMNS', 'RunCache', 'SUCCESS', 'WALL_COLUMNS',
-           'WORKER_CACHE', 'map_file_of', 'reproduction', 'run_one', 'sample', 'score',
-           'write_plant']
+__all__ = ['BOOL_COLUMNS', 'ERROR', 'INT_COLUMNS', 'RESULTS', 'RESULT_COLUMNS', 'ROW_COLUMNS',
+           'RunCache', 'STRING_COLUMNS', 'SUCCESS', 'WALL_COLUMNS', 'WORKER_CACHE', 'failed_run',
+           'map_file_of', 'reproduction', 'run_one', 'sample', 'score', 'write_plant']
