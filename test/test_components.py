@@ -2,7 +2,10 @@
 
 import numpy as np
 
+import pytest
+
 from quad_emergency.core.components import ControllerComponent, DetectorComponent
+from quad_emergency.core.graph import BusError, Component, InProcessBus
 from quad_emergency.core.control.supervisor import FlightController
 from quad_emergency.core.detection import RotorFailureDetector
 from quad_emergency.core.signals import OdometrySample, RotorSpeeds
@@ -39,3 +42,66 @@ def test_the_detector_takes_a_command_sent_again_without_a_rejection():
     comp.handle(ROTOR_COMMAND, cmd, 0.0)
     comp.handle(ROTOR_COMMAND, RotorSpeeds(0.0, cmd.speeds.copy()), 0.0)   # re-sent
     assert sum(comp.detector.rejected.values()) == 0, comp.detector.rejected
+
+
+class _Clock(Component):
+    """Publishes one odometry sample per step, 1 ms apart."""
+
+    name = 'clock'
+    outputs = (ODOM,)
+    dt = 0.001
+
+    def __init__(self):
+        self.t = 0.0
+
+    def step(self):
+        self.t += self.dt
+        return [(ODOM, hover_odometry(self.t))]
+
+
+class _EveryThird(Component):
+    """Wants one odometry sample in three (by stamp) and keeps what it is handed."""
+
+    name = 'third'
+    inputs = (ODOM,)
+    filtered_inputs = (ODOM,)
+
+    def __init__(self):
+        self.seen, self.asked = [], []
+
+    def wants(self, topic_name, stamp):
+        self.asked.append(stamp)
+        return round(stamp * 1000) % 3 == 0
+
+    def handle(self, topic_name, sample, t):
+        self.seen.append(sample.t)
+        return []
+
+
+class _All(Component):
+    name = 'all'
+    inputs = (ODOM,)
+
+    def __init__(self):
+        self.seen = []
+
+    def handle(self, topic_name, sample, t):
+        self.seen.append(sample.t)
+        return []
+
+
+def test_the_bus_hands_a_filtered_input_only_the_samples_its_component_wants():
+    third, every = _EveryThird(), _All()
+    bus = InProcessBus([_Clock(), third, every])
+    bus.run(until=0.010)
+    assert [round(t * 1000) for t in third.seen] == [3, 6, 9]
+    assert len(third.asked) == len(every.seen) == 10          # asked of each, all to the other
+    assert bus.counts[ODOM] == 10
+
+
+def test_a_filtered_input_that_is_not_an_input_is_refused_by_name():
+    class Stray(_EveryThird):
+        inputs = ()
+
+    with pytest.raises(BusError, match=r"third: filtered_inputs \['/quad/odom'\] are not inputs"):
+        InProcessBus([_Clock(), Stray()])

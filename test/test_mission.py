@@ -95,6 +95,31 @@ def test_guidance_requests_at_once_then_flies_after_spin_up():
     assert g.report()['altitude_loss_before_planning'] == pytest.approx(0.1)
 
 
+def test_guidance_wants_every_odometry_until_it_flies_then_only_ticks_and_the_path_end():
+    """Component.wants: all of HOLD and STABILIZE; in FOLLOW the setpoint ticks (100 Hz) and
+    the end of the flight plan, which switches to TOUCHDOWN; the bus then skips the rest."""
+    city = load_map(_find_data_file('maps', 'single_box.yaml'))
+    g = GuidanceComponent((50.0, 50.0, 45.0), city, MissionConfig())
+    assert g.wants(ODOM, 0.0) and ODOM in g.filtered_inputs
+    g.handle(ODOM, _odom(0.0, (50, 50, 45)), 0.0)
+    assert g.wants(ODOM, 0.002)                                        # HOLD: every sample
+    g.handle(FAULT, FaultStatus(1.0, (4,), 1.0, 1.0), 1.0)
+    g.handle(TRIM, _trim(), 1.0)
+    g.handle(PATH, PathSample(1.2, 1.0, np.array([[50, 50, 45], [52, 52, 44]], float)), 1.2)
+    assert g.wants(ODOM, 1.002)                                        # STABILIZE: every one
+    g.handle(ODOM, _odom(4.6, (50, 50, 44.9), r=-90.0), 4.6)
+    assert g.phase == 'follow'
+    tick = g.next_setpoint
+    assert tick == pytest.approx(4.61)
+    assert not g.wants(ODOM, 4.602) and not g.wants(ODOM, tick - 0.002)
+    assert g.wants(ODOM, tick)
+    end = g.path.t0 + g.path.duration
+    g.next_setpoint = end + 0.008                                      # a tick after the end
+    assert not g.wants(ODOM, end - 0.002) and g.wants(ODOM, end)
+    g.handle(ODOM, _odom(end, (52, 52, 44)), end)
+    assert g.phase == 'touchdown'
+
+
 def _declared(g, at=(50, 50, 40)):
     g.handle(ODOM, _odom(0.0, at), 0.0)
     g.handle(FAULT, FaultStatus(1.0, (4,), 1.0, 1.0), 1.0)

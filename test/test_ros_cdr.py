@@ -66,6 +66,17 @@ def test_bytes_published_are_the_message_and_read_back_as_the_message_path(topic
     via_message = convert.from_msg(topic, msg, frames)
     same(convert.decode(topic, data, frames), via_message)
     same(convert.decode(topic, serialization.serialize_message(msg), frames), via_message)
+    if hasattr(msg, 'header'):                   # the stamp alone, as Component.wants sees it
+        assert convert.header_stamp(data) == convert.header_stamp(msg) == \
+            convert.decode(topic, data, frames).t
+
+
+def test_a_stamp_that_cannot_be_read_is_none_and_left_to_the_full_read():
+    data = convert.encode(topics.ODOM, sample_of(topics.ODOM, 1.5, np.ones(3), np.zeros(3), 0.0),
+                          convert.DEFAULT_FRAMES)
+    assert convert.header_stamp(data) == 1.5
+    assert convert.header_stamp(data[:11]) is None                    # truncated stamp
+    assert convert.header_stamp(b'\x00\x00\x00\x00' + data[4:]) is None   # big endian
 
 
 def rotor_message(names, velocity, position=(), effort=(), frame_id=''):

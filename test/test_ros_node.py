@@ -94,6 +94,24 @@ def test_bad_messages_are_rejected_counted_and_the_node_stays_alive():
         assert len(warnings) == 1 and '/quad/rotor_command' in warnings[0]   # throttled
 
 
+def test_a_message_the_component_does_not_want_is_passed_over_by_its_stamp_unread():
+    """Component.wants on the CDR stamp: skipped and counted, even a bad one; an unreadable
+    stamp (a truncated message) still goes to the checks and is rejected."""
+    with doubler() as (_group, probe):
+        probe.publish(topics.ROTOR_COMMAND, command(150.0))
+        probe.publish(topics.ROTOR_COMMAND, command(160.0, (1.0, math.nan, 1.0, 1.0)))
+        probe.publish(topics.ROTOR_COMMAND, b'\x00\x01\x00\x00\x01')      # 1 byte of stamp
+        probe.publish(topics.ROTOR_COMMAND, command(250.0))
+        probe.wait_for(topics.ROTOR_SPEEDS, lambda s: s.t == 250.0)
+        diag = probe.wait_for(DIAGNOSTICS, lambda m: diagnostics_values(m).get(
+            'received /quad/rotor_command') == '1', raw=True)
+        values = diagnostics_values(diag)
+        assert values['skipped /quad/rotor_command'] == '2', values
+        assert values['rejected /quad/rotor_command'] == '1', values
+        assert 'truncated' in values['last problem /quad/rotor_command'], values
+        assert [s.t for s in probe.messages(topics.ROTOR_SPEEDS)] == [250.0]
+
+
 @pytest.mark.parametrize('params, message', [
     ({'gain': 'abc'}, "parameter 'gain': expected a number like 2.0, got 'abc'"),
     ({'gian': 2.0}, "unknown parameter(s) 'gian' (did you mean 'gain'?)"),

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from quad_emergency.core import signals, topics
+from quad_emergency.core.components import DETECTOR_HEARTBEAT
 from quad_emergency.core.landing import LandingSiteMap, energy_horizon, load_landing_config
 from quad_emergency.core.maps import load_map
 from quad_emergency.core.planning import PlanCode
@@ -27,6 +28,7 @@ from quad_emergency.core.trim import nominal_hover_speeds, solve_relaxed_hover
 from quad_emergency.core.vehicle import load_vehicle
 from quad_emergency.ros import convert
 from quad_emergency.ros.domain import reserve_domain_id
+from quad_emergency.ros.nodes.simulator import MAX_DETECTOR_LAG
 from quad_emergency.ros.node import DIAGNOSTICS
 from quad_emergency.ros.probe import Probe
 from quad_emergency.ros.processes import SIGINT_EXIT_CODES, ProcessGroup, python_node_argv
@@ -176,7 +178,7 @@ def test_segment_hits_box_check_itself():
 # -- fault_detector --------------------------------------------------------------------------
 FAILURE_TIME = 0.3           # s
 STREAM_END = 0.4             # s of samples published
-LEAD = 0.02                  # s, samples published ahead of the detector's heartbeat
+LEAD = MAX_DETECTOR_LAG      # s, samples published ahead of the detector's heartbeat
 
 
 def test_fault_detector_declares_rotor_4_from_a_simulated_stream():
@@ -224,7 +226,7 @@ def test_fault_detector_declares_rotor_4_from_a_simulated_stream():
             f'{topics.FAULT}: detected_at {declared.detected_at} s, failure at {FAILURE_TIME} s'
         statuses = probe.messages(topics.FAULT)
         early = [s for s in statuses if s.t < FAILURE_TIME]
-        assert early and max(s.t for s in early) >= FAILURE_TIME - 0.02, \
+        assert early and max(s.t for s in early) >= FAILURE_TIME - DETECTOR_HEARTBEAT - 1e-9, \
             f'{topics.FAULT}: no heartbeat shortly before the failure: {early[-1:]}'
         assert not any(s.fault for s in early), \
             f'{topics.FAULT}: fault reported before {FAILURE_TIME} s: ' \

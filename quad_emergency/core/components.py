@@ -33,6 +33,11 @@ from .topics import (BATTERY, CONTROLLER, DETECTOR, FAULT, GUIDANCE, GVD, IMU, L
                      TRUTH_ROTORS)
 
 _EPS_T = 1e-9       # [s] tolerance when comparing stamps with ticks
+#: [s] of sample time between two of the detector's heartbeats on /emergency/fault (it also
+#: publishes on every change). A lockstep simulator paces itself on their stamps, so its
+#: ``max_detector_lag`` must exceed this. Each one is a reliable publish to four readers
+#: (simulator, controller, guidance, the launcher's recorder): it was 10 ms until 2026-12-18.
+DETECTOR_HEARTBEAT = 0.025
 
 
 class Every:
@@ -188,8 +193,8 @@ class DetectorComponent(Component):
     outputs = (FAULT,)
     latched_first = (TRIM,)              # a declaration in force, before any sample
 
-    def __init__(self, detector, declare=True, heartbeat=0.01, command_period=0.002,
-                 max_wait=0.02):
+    def __init__(self, detector, declare=True, heartbeat=DETECTOR_HEARTBEAT,
+                 command_period=0.002, max_wait=0.02):
         self.detector = detector
         self.declare = bool(declare)
         self._beat = Every(heartbeat)

@@ -48,6 +48,10 @@ class Component:
         it looks at a sensor sample). The in-process bus delivers in publication order, which
         already guarantees it; a ROS node holds the other inputs until each of these has
         arrived or is known to have none (:class:`~quad_emergency.ros.node.LatchedFirst`).
+    filtered_inputs : tuple of str
+        Stamped inputs whose samples :meth:`wants` may pass over, unread, by their stamp
+        alone (the guidance needs one 500 Hz odometry sample in five): the bus does not
+        deliver them, and a node drops them before it reads the message.
     """
 
     name = 'component'
@@ -56,6 +60,7 @@ class Component:
     slow_inputs = ()
     period = None
     latched_first = ()
+    filtered_inputs = ()
 
     def start(self, t):
         """Return the samples to publish once at start-up, ``[(topic, sample)]``."""
@@ -71,6 +76,14 @@ class Component:
     def handle(self, topic_name, sample, t):
         """React to ``sample`` received on ``topic_name`` at time ``t`` [s]; return outputs."""
         return []
+
+    def wants(self, topic_name, stamp):
+        """Return False if a sample of ``topic_name`` stamped ``stamp`` [s] changes nothing.
+
+        Asked for :attr:`filtered_inputs` only, before the sample is read; what it answers
+        may depend on the component's state, not on the rest of the sample.
+        """
+        return True
 
     def tick(self, t):
         """Return the samples to publish at the periodic tick at time ``t`` [s]."""
@@ -106,12 +119,15 @@ class InProcessBus:
             raise BusError('no component steps time (a simulator component is needed)')
         self.clock = clocks[0]
         self.slow_latency = slow_latency
-        self.subscribers = {}
+        self.subscribers = {}                     # topic -> [(component, filtered)]
         for c in self.components:
             for name in tuple(c.inputs) + tuple(c.outputs):
                 topic(name)                       # KeyError names an unknown topic
+            stray = set(c.filtered_inputs) - set(c.inputs)
+            if stray:
+                raise BusError(f'{c.name}: filtered_inputs {sorted(stray)} are not inputs')
             for name in c.inputs:
-                self.subscribers.setdefault(name, []).append(c)
+                self.subscribers.setdefault(name, []).append((c, name in c.filtered_inputs))
         self._queue = deque()
         self._delayed = []                        # (due time, seq, topic, sample)
         self._seq = 0
@@ -133,7 +149,9 @@ class InProcessBus:
         """Deliver queued samples (and what they cause) until nothing is left."""
         while self._queue:
             name, sample = self._queue.popleft()
-            for c in self.subscribers.get(name, ()):
+            for c, filtered in self.subscribers.get(name, ()):
+                if filtered and not c.wants(name, sample.t):
+                    continue
                 if name in c.slow_inputs:
                     began = time.perf_counter()
                     out = c.handle(name, sample, t)

@@ -214,6 +214,7 @@ class GuidanceComponent(Component):
     name = GUIDANCE
     inputs = (ODOM, FAULT, TRIM, LANDING_SPOT, PATH, STATUS)
     outputs = (SETPOINT, PLAN_REQUEST, STATE)
+    filtered_inputs = (ODOM,)              # see wants(): one odometry sample in five
 
     def __init__(self, hold_position_w, obstacle_map, config=None, landing_config=None):
         from .planning import Planner
@@ -279,6 +280,19 @@ class GuidanceComponent(Component):
             self.failure = sample
             self._event(t, f'{sample.source}: {sample.code}: {sample.message}')
         return []
+
+    def wants(self, topic_name, stamp):
+        """Return False for odometry stamped ``stamp`` [s] the guidance takes no note of.
+
+        It takes every sample in HOLD (a declaration's plan request starts where the latest
+        one puts the vehicle) and in STABILIZE (the lowest altitude, the spin-up of
+        :meth:`_ready`); in the other phases only a setpoint tick and the end of the flight
+        plan (:meth:`wake_at`) change anything: at 500 Hz odometry and 100 Hz setpoints, one
+        sample in five. The bus and the node pass the others over unread (core.graph).
+        """
+        if self.phase in (HOLD, STABILIZE) or self.odom is None:
+            return True
+        return stamp >= self.next_setpoint - 1e-9 or stamp >= self.wake_at(stamp) - 1e-9
 
     # -- what the compiled loop (core.fastloop) asks of a setpoint source --------------------
     @property

@@ -91,7 +91,7 @@ TOPICS = (
           '100 Hz', 'map', GUIDANCE, (CONTROLLER,),
           'one point: position [m] and velocity feed-forward [m/s], world ENU'),
     Topic(FAULT, 'FaultStatus', 'diagnostic_msgs/DiagnosticArray', LATCHED, 1,
-          'on change, 1 Hz', '', DETECTOR, (CONTROLLER, GUIDANCE),
+          'on change, 40 Hz heartbeat', '', DETECTOR, (CONTROLLER, GUIDANCE),
           'failed rotors, detection time, confidence, IMU trust'),
     Topic(TRIM, 'TrimStatus', 'diagnostic_msgs/DiagnosticArray', LATCHED, 1, 'on a fault',
           '', CONTROLLER, (DETECTOR, SELECTOR, GUIDANCE),

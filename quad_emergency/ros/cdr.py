@@ -110,6 +110,16 @@ class _Cursor:
         return sec, nanosec, self.string('header.frame_id')
 
 
+def read_stamp(data):
+    """Return (sec, nanosec) of the std_msgs/Header a message begins with, or None.
+
+    None for a buffer too short or not little endian: the full read then says why.
+    """
+    if len(data) < _HEADER_LEN + _STAMP.size or data[:2] != HEADER[:2]:
+        return None
+    return _STAMP.unpack_from(data, _HEADER_LEN)
+
+
 def read_imu(data):
     """Return (sec, nanosec, frame_id, angular_velocity xyz, linear_acceleration xyz)."""
     c = _Cursor(data, 'sensor_msgs/Imu')

@@ -196,6 +196,19 @@ def _read(topic, reader, data):
         raise MessageError(topic, 'message', f'{len(data)} bytes', str(exc)) from None
 
 
+def header_stamp(msg):
+    """Return the header stamp [s] of a message or of its CDR bytes, or None if unreadable.
+
+    For a message type that begins with a std_msgs/Header (on the wire: right after the
+    encapsulation, :func:`.cdr.read_stamp`); a node asks a component whether it
+    :meth:`~quad_emergency.core.graph.Component.wants` a sample before reading the rest.
+    """
+    if isinstance(msg, (bytes, bytearray, memoryview)):
+        parts = cdr.read_stamp(msg)
+        return None if parts is None else seconds(*parts)
+    return StampCheck.stamp(msg)
+
+
 class StampCheck:
     """Reject messages stamped too far in the past or the future; keep each topic's newest.
 

@@ -81,7 +81,7 @@ class _Counters:
         self.lock = threading.Lock()
         self.received, self.published, self.rejected = {}, {}, {}
         self.superseded, self.failed, self.last_reason = {}, {}, {}
-        self.held = {}
+        self.held, self.skipped = {}, {}
         self.warn = self.error = False
 
     def add(self, table, topic, reason=None, warn=False, error=False):
@@ -99,7 +99,8 @@ class _Counters:
             self.warn = self.error = False
             values = {}
             for label, table in (('received', self.received), ('published', self.published),
-                                 ('held', self.held), ('rejected', self.rejected),
+                                 ('held', self.held), ('skipped', self.skipped),
+                                 ('rejected', self.rejected),
                                  ('superseded', self.superseded), ('failed', self.failed)):
                 for topic, count in sorted(table.items()):
                     values[f'{label} {topic}'] = str(count)
@@ -358,6 +359,7 @@ class ComponentNode(Node):
             self.guard = InputGuard(self, self.frames, getattr(self.component, 'validate', None))
             latched = tuple(getattr(self.component, 'latched_first', ()))
             self._latched = LatchedFirst(self, latched) if latched else None
+            self._filtered = frozenset(getattr(self.component, 'filtered_inputs', ()))
             reject_unknown_parameters(self)
             self._check_component()
         except BaseException:
@@ -387,7 +389,7 @@ class ComponentNode(Node):
         c = self.component
         for name in tuple(c.inputs) + tuple(c.outputs):
             convert.converter(name)                          # KeyError naming an unknown one
-        for what in ('slow_inputs', 'latched_first'):
+        for what in ('slow_inputs', 'latched_first', 'filtered_inputs'):
             stray = set(getattr(c, what, ())) - set(c.inputs)
             if stray:
                 raise ConfigError(f'{c.name}: {what} {sorted(stray)} are not inputs')
@@ -399,6 +401,8 @@ class ComponentNode(Node):
         return self._clock_handle.get_now().nanoseconds * 1e-9   # Clock.now() without a Time
 
     def _receive(self, name, msg):
+        if name in self._filtered and self._passes_over(name, msg):
+            return
         t = self.now()
         sample = self.guard.accept(name, msg, t)
         if sample is None:
@@ -412,6 +416,21 @@ class ComponentNode(Node):
             latched.arrived(name)
             return
         self.dispatch(name, sample, t)
+
+    def _passes_over(self, name, msg):
+        """Return True (counted as skipped) for a message the component does not want.
+
+        Decided on the header stamp alone (:meth:`Component.wants`), before the message is
+        read or checked: nothing acts on it. Not while latched inputs are being settled, and
+        not for a message whose stamp cannot be read (the guard then says what is wrong).
+        """
+        if self._latched is not None and not self._latched.settled:
+            return False
+        stamp = convert.header_stamp(msg)
+        if stamp is None or self.component.wants(name, stamp):
+            return False
+        self.counters.add(self.counters.skipped, name)
+        return True
 
     def dispatch(self, name, sample, t):
         """Hand an accepted sample to the component (a slow input to the worker)."""

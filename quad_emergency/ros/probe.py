@@ -189,10 +189,10 @@ class Probe:
         return text
 
     def publish(self, topic, sample_or_msg, msg_type=None, qos=None):
-        """Publish a core sample (converted) or a ready ROS message on ``topic``."""
+        """Publish a core sample (converted), a ready ROS message or its CDR bytes on ``topic``."""
         publisher = self._publisher(topic, msg_type, qos)
         msg = sample_or_msg
-        if not hasattr(msg, 'get_fields_and_field_types'):
+        if not isinstance(msg, bytes) and not hasattr(msg, 'get_fields_and_field_types'):
             msg = convert.to_msg(topic, sample_or_msg, self.frames, time.time())
         publisher.publish(msg)
 

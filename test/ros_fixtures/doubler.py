@@ -2,8 +2,10 @@
 
 Inputs: /quad/rotor_command (fast: publishes ``gain`` x the speeds on /quad/rotor_speeds,
 same stamp) and /emergency/plan_request (slow: works ``plan_time`` [s], then answers on
-/emergency/status with ``request_t``). Ticks every ``tick_period`` [s] with the phase 'alive'
-on /emergency/state. Parameters come from doubler.yaml (:func:`declare_from_yaml`).
+/emergency/status with ``request_t``). Commands stamped in [100 s, 200 s) are not wanted
+(``filtered_inputs``: the node passes them over unread). Ticks every ``tick_period`` [s]
+with the phase 'alive' on /emergency/state. Parameters come from doubler.yaml
+(:func:`declare_from_yaml`).
 """
 
 import os
@@ -24,6 +26,7 @@ class Doubler:
     inputs = (topics.ROTOR_COMMAND, topics.PLAN_REQUEST)
     outputs = (topics.ROTOR_SPEEDS, topics.STATUS, topics.STATE)
     slow_inputs = (topics.PLAN_REQUEST,)
+    filtered_inputs = (topics.ROTOR_COMMAND,)
 
     def __init__(self, gain, plan_time, tick_period):
         self.gain, self.plan_time, self.period = gain, plan_time, tick_period
@@ -32,6 +35,10 @@ class Doubler:
         """Announce readiness on /emergency/status."""
         return [(topics.STATUS, signals.ComponentStatus(t, self.name, signals.OK, 'READY',
                                                         'doubler ready'))]
+
+    def wants(self, topic, stamp):
+        """Pass over commands stamped in [100 s, 200 s)."""
+        return not 100.0 <= stamp < 200.0
 
     def handle(self, topic, sample, t):
         """Double a rotor command; answer a plan request after the work time."""

@@ -6,14 +6,15 @@ in-process bus steps) with its own loop instead of a timer, in one of two modes:
 ``lockstep`` (default)
     The simulator advances one control period (``control_period``, from config/controller.yaml
     ``rate_hz``) only once the rotor command stamped for that period has arrived and the fault
-    detector's heartbeat (/emergency/fault, every 10 ms of sample time) is at most
-    ``max_detector_lag`` behind (from its first heartbeat on: a detector still starting
-    holds t = 0), so a run does not depend on the machine's speed and the detector never
-    loses an IMU sample; spot selection and planning run meanwhile in their own
-    nodes (their latency costs simulated time). The odometry of a period is published first
-    (the controller waits for it); a lost one is re-sent after ``resend_after`` of wall time,
-    with the latest IMU sample and ESC telemetry while the detector is behind (a restarted
-    detector reports its heartbeat from the first sample it gets).
+    detector's heartbeat (/emergency/fault, every 25 ms of sample time) is at most
+    ``max_detector_lag`` (45 ms: fewer IMU samples than the detector's queue of 50) behind
+    (from its first heartbeat on: a detector still starting holds t = 0), so a run does not
+    depend on the machine's speed and the detector never loses an IMU sample; spot selection
+    and planning run meanwhile in their own nodes (their latency costs simulated time). The
+    odometry of a period is published first (the controller waits for it); a lost one is
+    re-sent after ``resend_after`` of wall time, with the latest IMU sample and ESC telemetry
+    while the detector is behind (a restarted detector reports its heartbeat from the first
+    sample it gets).
 ``real_time``
     The simulator follows the wall clock and steps with whatever command has arrived; a period
     whose command is older than the period is a deadline miss (counted, with the command's
@@ -37,7 +38,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from ...core.components import Every, SimulatorComponent
+from ...core.components import DETECTOR_HEARTBEAT, Every, SimulatorComponent
 from ...core.fileio import ConfigError
 from ...core.scenario import Scenario, initial_state
 from ...core.sim import Simulator, sim_config_from_mapping
@@ -53,6 +54,9 @@ from ..qos import profile
 from . import config_path, vehicle_from_params
 
 MODES = ('lockstep', 'real_time')
+#: [s] default of ``max_detector_lag``: a heartbeat period and 20 ms (10 periods) more, so the
+#: IMU samples the detector may have queued (45 at 1 kHz) stay within its queue (50 deep).
+MAX_DETECTOR_LAG = DETECTOR_HEARTBEAT + 0.02
 _EPS_T = 1e-9
 
 
@@ -172,8 +176,8 @@ class SimulatorNode(Node):
                                             'lockstep: wall time before re-sending samples',
                                             (1e-3, 10.0))
         self.max_detector_lag = declare_checked(
-            self, 'max_detector_lag', 0.02, 's', 'lockstep: wait while the fault detector\'s '
-            'heartbeat is older than this (0: do not wait for it)', (0.0, 10.0))
+            self, 'max_detector_lag', MAX_DETECTOR_LAG, 's', 'lockstep: wait while the fault '
+            'detector\'s heartbeat is older than this (0: do not wait for it)', (0.0, 10.0))
         self.stall_timeout = declare_checked(self, 'stall_timeout', 30.0, 's',
                                              'lockstep: wall time without a command that ends '
                                              'the run (before the first command and detector '
