@@ -4,9 +4,9 @@
   here unless it is set already; export it yourself for nodes started with `ros2 run`).
 
   A reliable writer repairs a lost sample, or tells its readers that one was superseded, at
-  its periodic heartbeat: 3 s by default. A reliable reader delivers in order, so one sample
-  lost in the shared-memory transport held the failure declaration or the plan request back
-  for up to 3 s (0.95-2.5 s seen in launches: the landing spot that late). 50 ms bounds it.
+  its periodic heartbeat: 3 s by default. A reliable reader delivers in order, so a sample
+  really lost would hold the later ones back that long; 50 ms bounds it. (The late landing
+  spots once blamed on this were late discovery matches: docs/ros.md "Running".)
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>

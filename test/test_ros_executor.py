@@ -140,6 +140,31 @@ def test_entities_created_or_destroyed_while_spinning_are_taken_into_account(con
     pub_node.destroy_node()
 
 
+def test_a_subscription_destroyed_between_two_waits_on_the_spinning_thread(context):
+    """As the simulator does with /diagnostics once the graph is wired: destroyed on the
+    spinning thread, after a wait that gathered its QoS events; the next wait (housekeeping
+    due) must not add them again (rclpy: InvalidHandle, destruction was requested)."""
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile
+    from std_msgs.msg import Int32
+    from quad_emergency.ros.executor import DrainingExecutor
+    node = Node('one_thread', context=context)
+    kept = node.create_subscription(Int32, '/kept', lambda m: None, QoSProfile(depth=1))
+    gone = node.create_subscription(Int32, '/gone', lambda m: None, QoSProfile(depth=1))
+    executor = DrainingExecutor(context=context, housekeeping_period=0.01)
+    executor.add_node(node)
+    for _ in range(3):                                # gathers both, with their QoS events,
+        executor.spin_once(timeout_sec=0.02)          # and handles the wake of add_node
+    assert not executor._rescan
+    node.destroy_subscription(gone)
+    time.sleep(0.02)                                  # the housekeeping is due again
+    for _ in range(3):
+        executor.spin_once(timeout_sec=0.02)
+    assert list(executor._sub_by_pointer.values()) == [kept]
+    executor.shutdown()
+    node.destroy_node()
+
+
 def test_parameter_services_answer_within_the_housekeeping_period(context):
     from rcl_interfaces.srv import GetParameters
     from rclpy.executors import SingleThreadedExecutor

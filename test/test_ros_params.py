@@ -103,18 +103,21 @@ def test_exit_on_config_error_prints_one_line_and_exits_2(capsys):
     assert capsys.readouterr().err == 'mission: configuration error: bad value\n'
 
 
-def test_the_simulators_graph_nodes_name_contract_nodes_and_their_endpoints():
+def test_graph_nodes_name_other_contract_nodes_and_give_each_its_peers():
     from quad_emergency.core import topics
-    from quad_emergency.ros.nodes.simulator import contract_endpoints, parse_nodes
+    from quad_emergency.ros.node import parse_graph_nodes
     from quad_emergency.ros.params import ParameterError
     others = tuple(n for n in topics.NODES if n != topics.SIMULATOR)
-    assert parse_nodes(','.join(others)) == others and parse_nodes('') == ()
+    assert parse_graph_nodes(','.join(others), topics.SIMULATOR) == others
+    assert parse_graph_nodes('', topics.GUIDANCE) == ()
     with pytest.raises(ParameterError, match="'graph_nodes': unknown node.*planner_x"):
-        parse_nodes('fault_detector, planner_x')
-    with pytest.raises(ParameterError, match='unknown node'):
-        parse_nodes('simulator')
-    full = contract_endpoints(topics.NODES)
-    assert full[topics.PLAN_REQUEST] == (1, 2)          # guidance -> selector, planner
-    assert full[topics.STATUS] == (2, 1)                # selector, planner -> guidance
-    assert topics.DIAGNOSTICS not in full and topics.GVD not in full    # nobody in the graph
-    assert topics.PATH not in contract_endpoints((topics.SIMULATOR, topics.PLANNER))
+        parse_graph_nodes('fault_detector, planner_x', topics.SIMULATOR)
+    with pytest.raises(ParameterError, match='unknown node.*simulator'):
+        parse_graph_nodes('simulator', topics.SIMULATOR)             # itself
+    inputs, outputs = topics.peers(topics.GUIDANCE, topics.NODES)
+    assert outputs[topics.PLAN_REQUEST] == 2            # guidance -> selector, planner
+    assert inputs[topics.STATUS] == 2                   # selector, planner -> guidance
+    assert topics.STATE not in outputs                  # nobody in the graph subscribes
+    inputs, outputs = topics.peers(topics.PLANNER, (topics.SIMULATOR, topics.PLANNER))
+    assert topics.PATH not in outputs and topics.PLAN_REQUEST not in inputs
+    assert topics.peers(topics.DETECTOR, ()) == ({}, {})

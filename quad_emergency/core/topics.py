@@ -150,6 +150,27 @@ def subscribed_by(node):
     return tuple(t.name for t in TOPICS if node in t.subscribers)
 
 
+def publishers_of(name):
+    """Return the node names the contract gives as publishers of topic ``name``."""
+    row = topic(name)
+    return () if row.publisher == EVERY_NODE else \
+        tuple(p.strip() for p in row.publisher.split(','))
+
+
+def peers(node, nodes):
+    """Return the contract endpoints ``node`` must be matched with among ``nodes``.
+
+    ``({input topic: its publishers among nodes}, {output topic: its subscribers among
+    nodes})``, topics without any left out; ``node`` itself does not count.
+    """
+    others = set(nodes) - {node}
+    inputs = {name: sum(p in others for p in publishers_of(name))
+              for name in subscribed_by(node)}
+    outputs = {name: sum(s in others for s in topic(name).subscribers)
+               for name in published_by(node)}
+    return ({k: n for k, n in inputs.items() if n}, {k: n for k, n in outputs.items() if n})
+
+
 _QOS_TEXT = {SENSOR: 'best effort, keep last {d}', COMMAND: 'reliable, keep last {d}',
              LATCHED: 'reliable, transient local, keep last {d}',
              EVENTS: 'reliable, transient local, keep last {d}'}

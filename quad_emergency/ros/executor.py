@@ -112,6 +112,16 @@ class DrainingExecutor(Executor):
             self._stack.close()
         self._stack = self._wait_set = None
 
+    def wake(self):
+        """Gather the entities again before the next wait, and end the current one.
+
+        rclpy calls it on every create and destroy of a node's entity. The flag matters when
+        that happens on the spinning thread, between two waits (a callback destroying a
+        subscription): the next wait must not add the destroyed entity's QoS events.
+        """
+        self._rescan = True
+        super().wake()
+
     # -- spinning -----------------------------------------------------------------------------
     def spin(self):
         """Handle callbacks until the context shuts down or :meth:`shutdown` is called."""

@@ -87,8 +87,7 @@ def node_parameters(opts):
         SIMULATOR: dict(common, start=list(opts.start),
                         failed_rotors=','.join(str(k) for k in opts.failed_rotors),
                         failure_time=opts.failure_time, mode=opts.mode,
-                        duration=opts.duration, truth_subscribers=1, stats_file=sim_stats,
-                        graph_nodes=','.join(n for n in NODES if n != SIMULATOR)),
+                        duration=opts.duration, truth_subscribers=1, stats_file=sim_stats),
         topics.DETECTOR: dict(common, use_sim_time=True),
         topics.CONTROLLER: dict(common, use_sim_time=True),
         topics.SELECTOR: dict(with_map, use_sim_time=True),
@@ -99,6 +98,8 @@ def node_parameters(opts):
         params[SIMULATOR]['seed'] = int(opts.seed)
     if opts.wind is not None:
         params[SIMULATOR]['wind'] = [float(v) for v in opts.wind]
+    for node in params:                  # each reports when matched with the others (Wiring)
+        params[node]['graph_nodes'] = ','.join(n for n in NODES if n != node)
     for node, extra in opts.node_params.items():
         params[node].update(extra)
     return params

@@ -55,10 +55,11 @@ from rclpy.node import Node
 
 from ..core import signals
 from ..core.fileio import ConfigError
-from ..core.topics import DIAGNOSTICS
+from ..core.topics import DIAGNOSTICS, NODES, peers
 from . import convert
 from .executor import DrainingExecutor
-from .params import declare_checked, exit_on_config_error, reject_unknown_parameters
+from .params import (ParameterError, declare_checked, exit_on_config_error,
+                     reject_unknown_parameters)
 from .qos import profile
 
 DIAGNOSTICS_PERIOD = 1.0   # s, node clock, default of the parameter diagnostics_period
@@ -148,6 +149,7 @@ class InputGuard:
                                       'between two /diagnostics reports (node clock)',
                                       (0.01, 3600.0))
         self.counters = _Counters()
+        self.state = {}                  # further values of every report (e.g. 'wired')
         self._last_log = {}
         self._publisher = None
 
@@ -192,6 +194,7 @@ class InputGuard:
     def report(self):
         """Publish the node's /diagnostics (the level since the last report, the counters)."""
         level, values = self.counters.report()
+        values.update(self.state)
         code, message = _HEALTH[level]
         t = self.node.get_clock().now().nanoseconds * 1e-9
         self._publisher.publish(convert.to_msg(DIAGNOSTICS, signals.ComponentStatus(
@@ -331,6 +334,110 @@ class LatchedFirst:
             self.node.dispatch(topic, sample, t)
 
 
+def parse_graph_nodes(text, own):
+    """Return the contract node names of a comma-separated ``graph_nodes`` value.
+
+    Raises
+    ------
+    ParameterError
+        For a name that is not a contract node, or is the node's own role ``own``.
+    """
+    nodes = tuple(n.strip() for n in str(text).split(',') if n.strip())
+    unknown = [n for n in nodes if n not in NODES or n == own]
+    if unknown:
+        raise ParameterError(f"parameter 'graph_nodes': unknown node(s) {', '.join(unknown)}; "
+                             f"expected some of {', '.join(n for n in NODES if n != own)}")
+    return nodes
+
+
+class Wiring:
+    """Whether a node's DDS endpoints are matched with the contract's among the graph's nodes.
+
+    Discovery runs between every pair of participants on its own, and a reliable writer
+    sends only to readers it has matched (a transient-local one sends its latched sample on
+    the match), so a node seen in the graph may still not hear, or not be heard by, another
+    for a second or more. Measured in launches before this existed: the failure
+    declaration reached the guidance or the controller 0.5-1.5 s late in about one launch
+    of two when the failure came 1 s into the flight, whatever the heartbeat period.
+
+    Declares ``graph_nodes`` (the other contract nodes that run with this one, comma
+    separated; empty: none to wait for). While not all matched it polls every
+    :attr:`POLL` of wall time; once they are, ``InputGuard.state['wired']`` is 'yes' and a
+    /diagnostics report goes out at once, then every :attr:`REPORT` while the node clock
+    still reads 0 (a lockstep simulator holding t = 0 until every node is wired hears one
+    whenever its own reader matches).
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        With an ``InputGuard`` as ``node.guard``.
+    role : str
+        The node's contract name (its own endpoints do not count).
+    """
+
+    POLL = 0.05            # [s] wall between two looks at the matched counts
+    REPORT = 0.25          # [s] wall between two reports of 'wired' while the clock reads 0
+
+    def __init__(self, node, role):
+        self.node = node
+        self.role = role
+        self.graph_nodes = parse_graph_nodes(declare_checked(
+            node, 'graph_nodes', '', description=(
+                "the other contract nodes that run with this one, e.g. 'simulator,"
+                "trim_controller' (the launcher names all): it reports on /diagnostics "
+                "(wired: yes) once each contract topic between them is matched both ways")),
+            role)
+        self.inputs, self.outputs = peers(role, self.graph_nodes)
+        self.subscriptions, self.publishers = {}, {}
+        self.wired = False
+        self._timer = None
+        self._last_report = -float('inf')
+
+    def watch(self, subscriptions, publishers):
+        """Look at ``{topic: Subscription}`` and ``{topic: Publisher}`` (those in the contract
+        between the graph's nodes, :attr:`inputs` and :attr:`outputs`) in :meth:`missing`."""
+        self.subscriptions = {k: v for k, v in subscriptions.items() if k in self.inputs}
+        self.publishers = {k: v for k, v in publishers.items() if k in self.outputs}
+
+    def start(self, subscriptions, publishers):
+        """:meth:`watch` them and report on /diagnostics once all are matched."""
+        self.watch(subscriptions, publishers)
+        self.node.guard.state['wired'] = 'no'
+        self._timer = self.node.create_timer(self.POLL, self._poll,
+                                             clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def missing(self):
+        """Return what is not matched yet, e.g. ['/emergency/fault: 1/2 subscribers']."""
+        out = []
+        for name, sub in self.subscriptions.items():
+            if sub.get_publisher_count() < self.inputs[name]:
+                out.append(f'{name}: {sub.get_publisher_count()}/{self.inputs[name]} '
+                           f'publishers')
+        for name, pub in self.publishers.items():
+            if pub.get_subscription_count() < self.outputs[name]:
+                out.append(f'{name}: {pub.get_subscription_count()}/{self.outputs[name]} '
+                           f'subscribers')
+        return out
+
+    def _poll(self):
+        now = time.monotonic()
+        if not self.wired:
+            if self.missing():
+                return
+            self.wired = True
+            self.node.guard.state['wired'] = 'yes'
+            if self.graph_nodes:
+                self.node.get_logger().info(
+                    f'matched with {", ".join(self.graph_nodes)} on every contract topic')
+        if self.node.get_clock().now().nanoseconds != 0:
+            self._timer.cancel()              # the flight runs: the periodic reports follow
+            self.node.destroy_timer(self._timer)
+            return
+        if now - self._last_report >= self.REPORT:
+            self._last_report = now
+            self.node.guard.report()
+
+
 class ComponentNode(Node):
     """A rclpy node that runs one core component (see the module docstring).
 
@@ -360,6 +467,7 @@ class ComponentNode(Node):
             latched = tuple(getattr(self.component, 'latched_first', ()))
             self._latched = LatchedFirst(self, latched) if latched else None
             self._filtered = frozenset(getattr(self.component, 'filtered_inputs', ()))
+            self._wiring = Wiring(self, self.component.name)
             reject_unknown_parameters(self)
             self._check_component()
         except BaseException:
@@ -381,6 +489,7 @@ class ComponentNode(Node):
             for name in self.component.inputs}
         if self._latched is not None:
             self._latched.start(subscriptions)
+        self._wiring.start(subscriptions, self._outputs)
         if self.component.period:
             self.create_timer(float(self.component.period),
                               lambda: self.call('tick', self.component.tick, self.now()))

@@ -21,10 +21,12 @@ in-process bus steps) with its own loop instead of a timer, in one of two modes:
     age and the odometry -> command round trip, in the ``stats_file`` JSON).
 
 Before the first step it waits (``graph_timeout``) until every contract subscriber of its
-sensor topics and a publisher of /quad/rotor_command are matched (and, for the nodes named in
-``graph_nodes``, every contract topic among them is in the graph), then holds t = 0 (re-sending
-the first samples) until the first command arrives. The scenario: start in 4-rotor hover at
-``start``, ``failed_rotors`` (e.g. '4' or '2,4'; '' for none) stop at ``failure_time``.
+sensor topics and a publisher of /quad/rotor_command are matched and, with ``graph_nodes``,
+until its own endpoints with those nodes are matched and each of them has reported on
+/diagnostics that its are (``wired: yes``, :class:`~quad_emergency.ros.node.Wiring`); then
+it holds t = 0 (re-sending the first samples) until the first command arrives. The
+scenario: start in 4-rotor hover at ``start``, ``failed_rotors`` (e.g. '4' or '2,4'; '' for
+none) stop at ``failure_time``.
 After touchdown it keeps stepping for ``linger`` seconds, then idles until shut down.
 """
 
@@ -33,6 +35,7 @@ import math
 import sys
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -42,11 +45,11 @@ from ...core.components import DETECTOR_HEARTBEAT, Every, SimulatorComponent
 from ...core.fileio import ConfigError
 from ...core.scenario import Scenario, initial_state
 from ...core.sim import Simulator, sim_config_from_mapping
-from ...core.topics import (BY_NAME, CLOCK, EVERY_NODE, FAULT, NODES, ODOM, ROTOR_COMMAND,
-                            SIMULATOR, TOPICS, TOUCHDOWN, TRUTH)
+from ...core.topics import (BY_NAME, CLOCK, DETECTOR, DIAGNOSTICS, FAULT, ODOM, ROTOR_COMMAND,
+                            SIMULATOR, TOUCHDOWN, TRUTH)
 from .. import convert
 from ..executor import DrainingExecutor
-from ..node import (CONFIG_ERRORS, InputGuard, declare_frames, finish_node_process,
+from ..node import (CONFIG_ERRORS, InputGuard, Wiring, declare_frames, finish_node_process,
                     init_node_process, spin_until_shutdown)
 from ..params import (ParameterError, declare_checked, declare_from_yaml, exit_on_config_error,
                       read_yaml_parameters, reject_unknown_parameters)
@@ -76,29 +79,6 @@ def parse_rotors(text, name='failed_rotors'):
                              f'got {text!r}') from None
 
 
-def parse_nodes(text, name='graph_nodes'):
-    """Return the node names of a comma-separated parameter (contract nodes only)."""
-    nodes = tuple(n.strip() for n in str(text).split(',') if n.strip())
-    unknown = [n for n in nodes if n not in NODES or n == SIMULATOR]
-    if unknown:
-        raise ParameterError(f"parameter '{name}': unknown node(s) {', '.join(unknown)}; "
-                             f"expected some of {', '.join(n for n in NODES if n != SIMULATOR)}")
-    return nodes
-
-
-def contract_endpoints(nodes):
-    """Return {topic: (publishers, subscribers)} the contract gives between ``nodes``."""
-    out = {}
-    for row in TOPICS:
-        if row.publisher == EVERY_NODE:
-            continue
-        pubs = sum(n in nodes for n in (p.strip() for p in row.publisher.split(',')))
-        subs = sum(n in nodes for n in row.subscribers)
-        if pubs and subs:
-            out[row.name] = (pubs, subs)
-    return out
-
-
 def _control_rate():
     """Return config/controller.yaml's ``rate_hz`` (the default control period's source)."""
     for leaf in read_yaml_parameters(config_path('controller.yaml')):
@@ -125,14 +105,23 @@ class SimulatorNode(Node):
                                                      name, profile(name))
                          for name in self.component.outputs}
         self._clock_pub = self.create_publisher(Clock, CLOCK, profile(CLOCK))
-        self.create_subscription(convert.converter(ROTOR_COMMAND).msg_type, ROTOR_COMMAND,
-                                 self._receive, profile(ROTOR_COMMAND),
-                                 raw=convert.takes_raw(ROTOR_COMMAND))
+        command_sub = self.create_subscription(
+            convert.converter(ROTOR_COMMAND).msg_type, ROTOR_COMMAND, self._receive,
+            profile(ROTOR_COMMAND), raw=convert.takes_raw(ROTOR_COMMAND))
         self._detector_t = None                 # stamp of the detector's newest status
+        subscriptions = {ROTOR_COMMAND: command_sub}
         if self.mode == 'lockstep' and self.max_detector_lag > 0.0:
-            self.create_subscription(convert.converter(FAULT).msg_type, FAULT,
-                                     self._detector_status, profile(FAULT),
-                                     raw=convert.takes_raw(FAULT))
+            subscriptions[FAULT] = self.create_subscription(
+                convert.converter(FAULT).msg_type, FAULT, self._detector_status, profile(FAULT),
+                raw=convert.takes_raw(FAULT))
+            if DETECTOR in self.wiring.graph_nodes:   # pacing only: not a contract subscriber
+                self.wiring.inputs[FAULT] = 1
+        self.wiring.watch(subscriptions, self._outputs)
+        self._wired = set()                     # graph nodes that reported 'wired: yes'
+        self._reports = None
+        if self.wiring.graph_nodes:
+            self._reports = self.create_subscription(DiagnosticArray, DIAGNOSTICS,
+                                                     self._node_report, profile(DIAGNOSTICS))
         self.stats = {'mode': self.mode, 'periods': 0, 'deadline_misses': 0, 'resends': 0,
                       'round_trip_ms': [], 'command_age_ms': [], 'step_wall_ms': []}
 
@@ -182,10 +171,7 @@ class SimulatorNode(Node):
                                              'lockstep: wall time without a command that ends '
                                              'the run (before the first command and detector '
                                              'heartbeat: graph_timeout)', (0.1, 3600.0))
-        self.graph_nodes = parse_nodes(declare_checked(self, 'graph_nodes', '', description=(
-            "other nodes of the contract, e.g. 'fault_detector,trim_controller' (the launcher "
-            "names all five): t = 0 holds until every contract topic between them and the "
-            "simulator shows its publishers and subscribers in the graph")))
+        self.wiring = Wiring(self, SIMULATOR)     # graph_nodes: t = 0 holds until all wired
         self.truth_subscribers = declare_checked(self, 'truth_subscribers', 0,
                                                  description='recorders of /sim/truth to wait '
                                                              'for before the first step')
@@ -250,14 +236,14 @@ class SimulatorNode(Node):
     def wait_for_graph(self):
         """Wait until the contract's subscribers of the sensors and a commander are matched.
 
-        With ``graph_nodes``, also until every contract topic among those nodes and the
-        simulator shows all its publishers and subscribers in the graph: discovery between two
-        other nodes (the guidance's plan request and the selector, say) takes up to a second,
-        and a flight started before it would wait that long for its landing spot.
+        With ``graph_nodes``, also until the simulator's endpoints with them are matched and
+        every one of them reported ``wired: yes`` (:class:`~quad_emergency.ros.node.Wiring`):
+        a pair of other nodes (the detector's declaration and the guidance, say) may take a
+        second or more to match after both are in the graph, and a failure early in the
+        flight was then heard that much later. The /diagnostics subscription ends here.
         """
         need = {name: len(BY_NAME[name].subscribers) for name in self.component.outputs}
         need[TRUTH] = self.truth_subscribers
-        among = contract_endpoints(self.graph_nodes + (SIMULATOR,)) if self.graph_nodes else {}
         deadline = time.monotonic() + self.graph_timeout
         while True:
             missing = [f'{name} ({self._outputs[name].get_subscription_count()}/{n} '
@@ -265,17 +251,25 @@ class SimulatorNode(Node):
                        if self._outputs[name].get_subscription_count() < n]
             if self.count_publishers(ROTOR_COMMAND) < 1:
                 missing.append(f'{ROTOR_COMMAND} (no publisher)')
-            for name, (pubs, subs) in among.items():
-                seen = (self.count_publishers(name), self.count_subscribers(name))
-                if seen[0] < pubs or seen[1] < subs:
-                    missing.append(f'{name} ({seen[0]}/{pubs} publishers, {seen[1]}/{subs} '
-                                   f'subscribers in the graph)')
+            missing += self.wiring.missing()
+            missing += [f'{name} (not wired yet)' for name in self.wiring.graph_nodes
+                        if name not in self._wired]
             if not missing:
-                return
+                break
             if time.monotonic() > deadline:
                 raise TimeoutError(f'after {self.graph_timeout:g} s still waiting for '
                                    f'{", ".join(missing)}')
             self._wait(0.05)                   # discovery has no event in rclpy: poll
+        if self._reports is not None:
+            self.destroy_subscription(self._reports)
+            self._reports = None
+
+    def _node_report(self, msg):
+        """Note the graph nodes whose /diagnostics say ``wired: yes``."""
+        for status in msg.status:
+            if status.name in self.wiring.graph_nodes and any(
+                    kv.key == 'wired' and kv.value == 'yes' for kv in status.values):
+                self._wired.add(status.name)
 
     def _wait_limit(self, t):
         """Return the wall time [s] the lockstep may wait at ``t`` before it is a stall.
