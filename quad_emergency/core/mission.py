@@ -38,6 +38,7 @@ import os
 
 import numpy as np
 
+from .components import check_path, check_spot
 from .fileio import ConfigError, Fields, load_yaml_mapping
 from .graph import Component
 from .kernels import path as _path
@@ -250,7 +251,6 @@ class GuidanceComponent(Component):
     # -- inputs --------------------------------------------------------------------------------
     def validate(self, topic_name, sample):
         """Refuse a spot or a path that leaves the map or meets an obstacle (InvalidSample)."""
-        from .components import check_path, check_spot
         if topic_name == LANDING_SPOT:
             check_spot(self.map, topic_name, sample)
         elif topic_name == PATH:
