@@ -1,5 +1,5 @@
-"""flight.mcap pieces without a flight: schema text, QoS metadata, the Foxglove layout, and
-replay's bad input.
+"""flight.mcap pieces without a flight: schema text, QoS metadata, the Foxglove layout,
+replay's bad input, and the times the launcher's listener scores with.
 
 The recording of a real launched flight, and its replay, are tested in test_ros_graph.py.
 """
@@ -126,3 +126,28 @@ def test_the_foxglove_layout_shows_only_recorded_topics_and_every_panel_is_place
                   recording.FLOWN_PATH, recording.SPIN_AXIS, topics.TRUTH_ROTORS, topics.FAULT,
                   topics.STATE):
         assert topic in named, topic
+
+
+def test_the_listener_dates_a_message_by_its_publication_not_its_arrival():
+    """A declaration the recorder's reader heard late (after later truth samples) keeps the
+    wall and simulated time at which it was published: the launch's timing figures are the
+    graph's, not the recorder's (its reader may match the writer a second late)."""
+    import numpy as np
+    from quad_emergency.core.signals import FaultStatus, OdometrySample
+    from quad_emergency.ros.launcher import FlightListener, LaunchOptions, flight_scoring
+    from quad_emergency.core.maps import load_map
+    from quad_emergency.core.vehicle import load_vehicle
+    box = _find_data_file('maps', 'single_box.yaml')
+    opts = LaunchOptions(map_file=box, start=(20.0, 20.0, 30.0), failure_time=1.0, out='')
+    _, _, listener = flight_scoring(opts, load_map(box), load_vehicle())
+    assert isinstance(listener, FlightListener)
+    for k in range(5):                                # truth at 100 Hz, 1 s .. 1.04 s
+        t = 1.0 + 0.01 * k
+        listener(topics.TRUTH, OdometrySample(t, np.array([20.0, 20.0, 30.0]), np.zeros(3),
+                                              np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3)),
+                 100.0 + 0.005 * k)
+    fault = FaultStatus(1.006, (4,), 1.0, 1.006, 1.006)
+    listener(topics.FAULT, fault, 100.012)            # published between truth 2 and 3
+    wall, sim, sample = listener.first(topics.FAULT, lambda s: s.fault)
+    assert (wall, sim, sample) == (100.012, 1.02, fault)
+    assert listener.sim_at(99.0) is None and listener.sim_at(101.0) == 1.04

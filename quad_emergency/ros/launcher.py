@@ -8,11 +8,12 @@ child stopped. A node that dies during the flight is restarted or ends the run w
 and exit code, by its failure policy (:mod:`.supervision`).
 """
 
+import bisect
+from dataclasses import dataclass, field
 import os
 import signal
 import threading
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
@@ -106,7 +107,14 @@ def node_parameters(opts):
 
 
 class FlightListener:
-    """Feed a FlightRecorder from a probe and keep the mission's messages with their times."""
+    """Feed a FlightRecorder from a probe and keep the mission's messages with their times.
+
+    ``wall`` [s] is when each message was published (the probe's ``published`` times; the
+    recorded publish time on replay), so the wall and simulated figures of the summary
+    (fault -> path, a restart's recovery) are the graph's own, not those of the recorder's
+    readers, which may match a writer late. The simulated time of a message is that of the
+    newest truth sample published at or before it.
+    """
 
     def __init__(self, recorder, watch=None):
         self.recorder = recorder
@@ -118,6 +126,7 @@ class FlightListener:
         self.last_wall = None
         self.failure_wall = None           # wall time of the first truth sample after it
         self.arrivals = {}                 # topic -> [(wall s, sim s, sample)]
+        self._truth_walls, self._truth_t = [], []     # each truth sample's wall and stamp [s]
 
     def __call__(self, topic, sample, wall):
         with self.lock:
@@ -128,14 +137,22 @@ class FlightListener:
                 if self.failure_wall is None and self.recorder.failure_rotors and \
                         sample.t >= self.recorder.failure_time - 1e-9:
                     self.failure_wall = wall
+                if not self._truth_walls or wall >= self._truth_walls[-1]:
+                    self._truth_walls.append(wall)
+                    self._truth_t.append(sample.t)
             if topic in self.recorder.inputs:
                 self.recorder.handle(topic, sample, sample_time(sample, self.sim_t))
             if topic in RECORDED or topic == TOUCHDOWN:
-                self.arrivals.setdefault(topic, []).append((wall, self.sim_t, sample))
+                self.arrivals.setdefault(topic, []).append((wall, self.sim_at(wall), sample))
             if self.recorder.done:
                 self.ended.set()
         if self.watch is not None:
             self.watch(topic, sample, wall)
+
+    def sim_at(self, wall):
+        """Return the stamp [s] of the newest truth sample published by ``wall`` [s], or None."""
+        i = bisect.bisect_right(self._truth_walls, wall)
+        return self._truth_t[i - 1] if i else None
 
     def first(self, topic, predicate=None):
         """Return the first (wall, sim time, sample) on ``topic`` matching, or None."""
@@ -196,7 +213,7 @@ def launch(opts, log=print, handle_signals=False, watch=None):
                 listener.watch = lambda topic, sample, wall: watch(topic, sample, wall, group)
             supervisor = Supervisor(group, opts.restart_limits, log, lambda: listener.sim_t)
             for topic in recorder.inputs + RECORDED:
-                probe.subscribe(topic, callback=listener)
+                probe.subscribe(topic, callback=listener, published=True)
             probe.subscribe(DIAGNOSTICS, DiagnosticArray, QoSProfile(depth=50))
             recording = _start_recording(opts, probe, domain, recorder.n_bar)
             for name in NODES:                       # the simulator waits for the others

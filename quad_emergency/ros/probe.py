@@ -74,6 +74,7 @@ class Probe:
         self._received = {}
         self._subscriptions = {}
         self._callbacks = {}
+        self._published = {}              # topic -> callbacks get the publication time
         self._publishers = {}
         self._changed = threading.Condition()
         self._tap = None
@@ -84,14 +85,19 @@ class Probe:
     def _spin(self):
         spin_until_shutdown(self.executor, self.context)
 
-    def subscribe(self, topic, msg_type=None, qos=None, callback=None):
+    def subscribe(self, topic, msg_type=None, qos=None, callback=None, published=False):
         """Record ``topic`` (contract type and QoS unless given; required for other topics).
 
         ``callback(topic, sample, wall_time)`` is called on the probe's executor thread for
-        every message of a contract topic that converts (e.g. to feed a recorder).
+        every message of a contract topic that converts (e.g. to feed a recorder);
+        ``wall_time`` [s, time.time()] is when it was received, or with ``published`` when its
+        writer published it (the DDS source timestamp, same clock on one machine; the receive
+        time if the middleware gives none): a figure such as "fault -> path" must not depend
+        on when the probe's own reader matched the writers.
         """
         if topic in self._received:
             return
+        self._published[topic] = bool(published)
         contract = msg_type is None
         msg_type = convert.converter(topic).msg_type if contract else msg_type
         qos = qos or (profile(topic) if contract else QoSProfile(depth=10))
@@ -133,7 +139,8 @@ class Probe:
                     error = exc
             callback = self._callbacks.get(topic)
             if callback is not None and sample is not None:
-                callback(topic, sample, now)
+                stamp = (info or {}).get('source_timestamp') if self._published[topic] else None
+                callback(topic, sample, stamp / 1e9 if stamp else now)
             self._received[topic].append(_Received(msg, now, sample, error, msg_type))
             self._changed.notify_all()
 

@@ -296,7 +296,8 @@ def replay(path):
     """Score the flight recorded in ``path`` again; return a :class:`Replayed`.
 
     The recorded messages of the scored topics go, in the order they were received and with
-    their receive (log) times, through the launcher's FlightListener, FlightRecorder and
+    their publish times (as the live listener takes them), through the launcher's
+    FlightListener, FlightRecorder and
     :func:`~.launcher.score_flight`; /diagnostics gives the nodes' message counts and the
     ``quad_emergency.launch`` metadata the exit codes and the launch's wall time.
 
@@ -325,11 +326,11 @@ def replay(path):
                              f"simulator's truth; topics with messages: {carried})")
     classes = {t: convert.converter(t).msg_type for t in scored}
     diagnostics = []
-    for topic, data, log_ns, _publish in recording.messages(tuple(expected)):
+    for topic, data, _log_ns, publish_ns in recording.messages(tuple(expected)):
         if topic == DIAGNOSTICS:
             diagnostics.append(deserialize_message(data, DiagnosticArray))
             continue
-        wall = log_ns / 1e9
+        wall = publish_ns / 1e9         # as the live listener: when it was published
         try:
             sample = convert.from_msg(topic, deserialize_message(data, classes[topic]),
                                       convert.DEFAULT_FRAMES, wall)
