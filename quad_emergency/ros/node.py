@@ -343,7 +343,8 @@ def parse_graph_nodes(text, own):
         For a name that is not a contract node, or is the node's own role ``own``.
     """
     nodes = tuple(n.strip() for n in str(text).split(',') if n.strip())
-    unknown = [n for n in nodes if n not in NODES or n == own]
+    unknown = [f'{n} (this node itself)' if n == own else n for n in nodes
+               if n not in NODES or n == own]
     if unknown:
         raise ParameterError(f"parameter 'graph_nodes': unknown node(s) {', '.join(unknown)}; "
                              f"expected some of {', '.join(n for n in NODES if n != own)}")
@@ -380,7 +381,6 @@ class Wiring:
 
     def __init__(self, node, role):
         self.node = node
-        self.role = role
         self.graph_nodes = parse_graph_nodes(declare_checked(
             node, 'graph_nodes', '', description=(
                 "the other contract nodes that run with this one, e.g. 'simulator,"
@@ -408,16 +408,11 @@ class Wiring:
 
     def missing(self):
         """Return what is not matched yet, e.g. ['/emergency/fault: 1/2 subscribers']."""
-        out = []
-        for name, sub in self.subscriptions.items():
-            if sub.get_publisher_count() < self.inputs[name]:
-                out.append(f'{name}: {sub.get_publisher_count()}/{self.inputs[name]} '
-                           f'publishers')
-        for name, pub in self.publishers.items():
-            if pub.get_subscription_count() < self.outputs[name]:
-                out.append(f'{name}: {pub.get_subscription_count()}/{self.outputs[name]} '
-                           f'subscribers')
-        return out
+        seen = [(name, sub.get_publisher_count(), self.inputs[name], 'publishers')
+                for name, sub in self.subscriptions.items()]
+        seen += [(name, pub.get_subscription_count(), self.outputs[name], 'subscribers')
+                 for name, pub in self.publishers.items()]
+        return [f'{name}: {n}/{want} {what}' for name, n, want, what in seen if n < want]
 
     def _poll(self):
         now = time.monotonic()

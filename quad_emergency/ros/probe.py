@@ -73,8 +73,7 @@ class Probe:
         self.executor.add_node(self.node)
         self._received = {}
         self._subscriptions = {}
-        self._callbacks = {}
-        self._published = {}              # topic -> callbacks get the publication time
+        self._callbacks = {}              # topic -> (callback or None, publication times)
         self._publishers = {}
         self._changed = threading.Condition()
         self._tap = None
@@ -97,12 +96,11 @@ class Probe:
         """
         if topic in self._received:
             return
-        self._published[topic] = bool(published)
         contract = msg_type is None
         msg_type = convert.converter(topic).msg_type if contract else msg_type
         qos = qos or (profile(topic) if contract else QoSProfile(depth=10))
         self._received[topic] = []
-        self._callbacks[topic] = callback
+        self._callbacks[topic] = (callback, bool(published))
         raw = contract and convert.takes_raw(topic)      # CDR bytes, as the nodes take them
         self._subscriptions[topic] = self.node.create_subscription(
             msg_type, topic,
@@ -137,9 +135,9 @@ class Probe:
                     sample = convert.decode(topic, msg, self.frames, now)
                 except (convert.MessageError, NotImplementedError) as exc:
                     error = exc
-            callback = self._callbacks.get(topic)
+            callback, published = self._callbacks.get(topic, (None, False))
             if callback is not None and sample is not None:
-                stamp = (info or {}).get('source_timestamp') if self._published[topic] else None
+                stamp = (info or {}).get('source_timestamp') if published else None
                 callback(topic, sample, stamp / 1e9 if stamp else now)
             self._received[topic].append(_Received(msg, now, sample, error, msg_type))
             self._changed.notify_all()

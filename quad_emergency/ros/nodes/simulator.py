@@ -116,7 +116,7 @@ class SimulatorNode(Node):
                 raw=convert.takes_raw(FAULT))
             if DETECTOR in self.wiring.graph_nodes:   # pacing only: not a contract subscriber
                 self.wiring.inputs[FAULT] = 1
-        self.wiring.watch(subscriptions, self._outputs)
+        self.wiring.watch(subscriptions, {})   # its outputs: wait_for_graph's own count
         self._wired = set()                     # graph nodes that reported 'wired: yes'
         self._reports = None
         if self.wiring.graph_nodes:
