@@ -1,6 +1,10 @@
 # Flight controller (quad_emergency.core.control), SI units. Loaded by
 # quad_emergency.core.control.load_controller_config; docs/control.md explains every choice.
 rate_hz: 500.0                     # Hz, inner-loop rate of both laws (>= 500)
+rotor_speed_gain: 0.3              # -, weight of each ESC telemetry sample in the rotor-speed
+                                   # estimate (0: the open-loop motor model alone)
+gyro_range: 34.90658503988659     # rad/s, where the vehicle's gyro clips (+-2000 deg/s); beyond
+                                   # it the yaw rate comes from the model (0: trust the gyro)
 precompute_failures: [1, 2, 3, 4]  # failed rotors whose gain schedules are built at start-up
 
 nominal:                           # intact vehicle: position PID -> attitude -> rates
@@ -16,15 +20,21 @@ nominal:                           # intact vehicle: position PID -> attitude ->
   min_thrust: 0.05                 # N per rotor
 
 fault_tolerant:                    # after a failure: reduced-attitude LQR (paper sec. III-B)
-  preset: lag_aware                # LQR weights in use (a key of presets)
+  preset: lag_aware                # LQR weights in use (a key of presets) while spinning up
+  hover_preset: robust_hold        # LQR weights at the hold (|r| >= hover_blend_end |r_bar|),
+                                   # blended geometrically from |r| = fade_end (docs/control.md)
+  hover_blend_end: 0.9             # -, fraction of |r_bar|
   rho: 0.0                         # -, eq. (add_constraints): opposite rotor off in the trim
   damping: 0.65                    # -, xi of eq. (acc_des) (paper sec. V)
   natural_frequency: 0.8           # rad/s, omega_n of eq. (acc_des) (paper sec. V)
   max_horizontal_acceleration: 3.0 # m/s^2, |a_xy,des| once spun up
   spin_up_horizontal_acceleration: 0.0  # m/s^2, |a_xy,des| while |r| < fade_start (coast)
   max_vertical_acceleration: 4.0   # m/s^2
-  altitude_integral_gain: 0.0      # 1/s^3, integral of the altitude error (0: paper's PD)
-  altitude_integral_limit: 1.0     # m/s^2
+  altitude_integral_gain: 0.2      # 1/s^3, integral of the altitude error (0: paper's PD)
+  altitude_integral_limit: 1.0     # m/s^2, the most it adds to eq. (acc_des)
+  position_integral_gain: 0.0      # 1/s^3, the same on x and y (off: nothing needs it yet)
+  position_integral_limit: 1.0     # m/s^2
+  integral_band: 1.0               # m, an integral runs only while |error| on its axis <= this
   max_tilt: 0.6                    # rad, thrust is not raised for tilts beyond this
   second_input: true               # opposite rotor as a positive-only input during spin-up
   second_input_weight: 1.0         # 1/N^2, R of u2 while |r| <= fade_start
@@ -43,3 +53,8 @@ fault_tolerant:                    # after a failure: reduced-attitude LQR (pape
       r: [5.0, 1.0]
       thrust_lag: true             # realised u1, u2 (motor lag T_m) are design-model states
       q_lag: [0.0, 0.0]            # 1/N^2
+    robust_hold:                   # at the hold: the most damping over the inertia band
+      q: [1.0, 0.1, 50000.0, 50000.0]  # low rate weights, stiffer n (docs/control.md)
+      r: [5.0, 1.0]
+      thrust_lag: true
+      q_lag: [0.0, 0.0]

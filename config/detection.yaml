@@ -48,8 +48,10 @@ stuck_samples: 4                   # samples; this many bit-identical gyro (or a
                                    # ~impossible: docs/detection.md); 0 switches the check off
 noise_evidence: 32                 # samples; changing in a row before the stuck check arms (a
                                    # noise-free simulated stream repeats at rest)
-gyro_range: 139.6                  # rad/s, gyro full scale (8000 deg/s; the relaxed hover spins at
-                                   # 95 rad/s): at or beyond = saturated
+gyro_range: 139.6                  # rad/s, a gyro axis at or beyond this is implausible (8000 deg/s)
+gyro_clip: 34.90658503988659       # rad/s, the gyro's full scale (2000 deg/s): a sample at 98 % of it
+                                   # or beyond is clipped, skipped and not held against the IMU
+                                   # (the relaxed hover spins at 95 rad/s); 0: never clips
 specific_force_margin: 15.0        # m/s^2, |accel| beyond full thrust / mass + this (or a_z below
                                    # minus this) is no thrust the rotors can make
 implausible_samples: 2             # samples in a row that are implausible -> 'implausible'

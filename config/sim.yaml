@@ -14,6 +14,10 @@ velocity_noise: 0.02               # m/s, odometry std per axis and sample
 attitude_noise: 0.005              # rad, odometry: small body rotation, std per axis
 rate_noise: 0.02                   # rad/s, odometry body rates (a filtered gyro)
 esc_noise: 2.0                     # rad/s, measured rotor speed std per sample
+gyro_range: 34.90658503988659     # rad/s, +-2000 deg/s per axis: the gyro and the odometry's
+                                   # rates clip here (0: an ideal gyro that never saturates)
+odometry_latency: 0.0              # s, measurement -> delivery of an odometry sample (stamped
+                                   # with its measurement time; the compiled loop needs 0)
 wind: [0.0, 0.0, 0.0]              # m/s, constant wind, world ENU
 turbulence_std: [0.0, 0.0, 0.0]    # m/s, stationary std of the Gauss-Markov gusts per axis
 turbulence_time_constant: [2.0, 2.0, 1.0]  # s, first-order filter time constant per axis

@@ -19,3 +19,5 @@ motor_time_constant: 0.02          # s, first-order motor lag
 max_rotor_acceleration: 40000.0    # rad/s^2, motor slew-rate limit
 translational_drag: [0.1, 0.1, 0.1]      # N s/m, K_D (body axes): f_d = -K_D v_air
 rotational_drag: [0.0, 0.0, 2.75e-3]     # N m s, K_d (body axes); K_d,z is beta (yaw_drag)
+center_of_mass: [0.0, 0.0, 0.0]    # m, body FLU, from the hub centre (where the arms meet); z = 0
+sensor_position: [0.0, 0.0, 0.0]   # m, body FLU, IMU and odometry reference point, from the hub centre

@@ -163,6 +163,22 @@ def test_bench_writes_only_what_was_named(monkeypatch, tmp_path, capsys):
     _one_line_error(capsys, ['bench', '--suite', 'trim'], '--out is required')
 
 
+def test_a_suite_section_replaces_its_block_in_a_doc_and_only_that(tmp_path):
+    from quad_emergency.benchmarks.runner import embed_section
+    doc = tmp_path / 'control.md'
+    doc.write_text('# Control\n\nbefore\n<!-- bench:robust begin -->\nold table\n'
+                   '<!-- bench:robust end -->\nafter\n')
+    embed_section(str(doc), 'robust', '## Title\n\nSuite `robust`, run now.\n\n| a |\n')
+    assert doc.read_text() == ('# Control\n\nbefore\n<!-- bench:robust begin -->\n'
+                               'Suite `robust`, run now.\n\n| a |\n'
+                               '<!-- bench:robust end -->\nafter\n')
+    other = tmp_path / 'other.md'
+    other.write_text('no markers\n')
+    with pytest.raises(ValueError, match='no <!-- bench:robust begin -->'):
+        embed_section(str(other), 'robust', 'x')
+    assert other.read_text() == 'no markers\n'
+
+
 # -- the core helpers -----------------------------------------------------------------------------
 def test_yaml_12_numbers_and_duplicate_keys(tmp_path):
     path = tmp_path / 'f.yaml'

@@ -172,8 +172,9 @@ def test_relaxed_hover_converges_from_a_tilt_error(vehicle, schedules):
     tilt = tilt_deg(log)
     assert tilt[0] == pytest.approx(math.degrees(0.05), rel=1e-6)
     t = log[:, 0]
-    assert tilt[(t > 0.28) & (t < 0.32)].max() < 1.0     # attitude error gone in 0.3 s
-    assert tilt[t > 3.5].max() < 0.3                     # then only the position loop's tilt
+    # robust_hold at r_bar: 3 deg -> below 1.3 deg in 0.2 s, then a slower mode (about 1 s)
+    assert tilt[t > 0.2].max() < 1.5
+    assert tilt[t > 2.0].max() < 0.3                     # then only the position loop's tilt
     assert abs(log[-1, 3] - 10.0) < 0.05
     assert np.linalg.norm(log[-1, 1:3]) < 0.1
     assert log[-1, 13] == pytest.approx(hover.omega_body[2], abs=2.0)
@@ -202,7 +203,7 @@ def test_paper_step_lag_aware_preset(vehicle, schedules):
 def test_paper_step_paper_preset_does_not_settle(vehicle):
     """The paper's weights leave a 4 s tilt mode under the 0.8 rad/s position loop."""
     cfg = ControllerConfig(precompute_failures=(4,),
-                           fault_tolerant=FaultTolerantConfig(preset='paper'))
+                           fault_tolerant=FaultTolerantConfig(preset='paper', hover_preset=None))
     log = fig5_step(vehicle, FlightController(vehicle, cfg), 20.0)
     err = np.linalg.norm(log[:, 1:4] - FIG5_GOAL, axis=1)
     assert err[log[:, 0] >= 15.0].max() > 1.0

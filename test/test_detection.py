@@ -524,21 +524,33 @@ def test_implausible_imu_samples_are_not_a_rotor_failure(vehicle, controller_con
 
 
 # -- a second failure after the latch -------------------------------------------------------------
+#: the tests of the second-failure monitor fly a gyro of +-8000 deg/s (the simulator's and the
+#: detector's full scale): the shipped +-2000 deg/s clips about 0.5 s into the spin-up, and
+#: the monitor then pauses (test_a_clipped_gyro_pauses_the_monitor_without_a_declaration)
+HIGH_RANGE_GYRO = 139.6
+
+
 def fly_direct(vehicle, controller_config, failures, duration, seed=0, informed=True,
-               detector=None, esc=False):
+               detector=None, esc=False, gyro_range=HIGH_RANGE_GYRO):
     """Simulate with several failures ``[(rotors, t), ...]``; return (detector, simulator).
 
     The runner declares once; here every change of ``status().failed_rotors`` is passed to
     the controller if ``informed`` (else the nominal law flies on, as in the benchmark).
-    ``esc`` feeds the ESC telemetry too.
+    ``esc`` feeds the ESC telemetry too. The gyro (the simulator's and the default
+    detector's) clips at ``gyro_range`` [rad/s].
     """
-    scenario = Scenario(start=(0.0, 0.0, 50.0), noise=True, seed=seed, duration=duration)
+    scenario = Scenario(start=(0.0, 0.0, 50.0), noise=True, seed=seed, duration=duration,
+                        sim={'gyro_range': gyro_range})
     state, cmd, _ = initial_state(scenario, vehicle)
     sim = Simulator(vehicle, make_sim_config(scenario), state)
     for rotors, t in failures:
         sim.schedule_failure(rotors, t, decay='instant')
     controller = FlightController(vehicle, controller_config)
-    det = detector or RotorFailureDetector(vehicle)
+    if detector is None:
+        from quad_emergency.core.detection import load_detection_config
+        detector = RotorFailureDetector(vehicle, replace(load_detection_config(),
+                                                         gyro_clip=gyro_range))
+    det = detector
     declared, next_tick, imu_t, esc_t = (), 0.0, None, None
     setpoint = np.array(scenario.start)
     while sim.t < duration - 1e-9:
@@ -593,6 +605,22 @@ def test_no_second_declaration_in_20_s_of_relaxed_hover(vehicle, controller_conf
     assert det.armed and det.status().imu_fault == ''
 
 
+def test_a_clipped_gyro_pauses_the_monitor_without_a_declaration(vehicle, controller_config):
+    """The shipped +-2000 deg/s gyro: after the spin-up every sample clips. The monitor skips
+    them (no second declaration, no IMU fault); a second failure then goes unseen by the
+    IMU (a limit of the sensor, docs/detection.md)."""
+    from quad_emergency.core.sim import GYRO_RANGE_2000DPS
+    det, sim = fly_direct(vehicle, controller_config, [((4,), 0.6)], 4.0, seed=3,
+                          gyro_range=GYRO_RANGE_2000DPS)
+    assert [d.rotors for d in det.decisions] == [(4,)]
+    assert abs(sim.state_floats[12]) > 60.0 and abs(sim.imu().gyro_b[2]) == GYRO_RANGE_2000DPS
+    assert det.status().imu_fault == ''
+    assert det.health.bad_sample                   # the clipped sample is not used
+    # the commands are still taken by the motor model: skipping them let its queue grow
+    # without end, and the compiled loop fell from 500x to 4x real time in 30 s
+    assert det._motor.queue.shape[0] <= 16
+
+
 def fly_path(start_w, seed, duration, esc=True):
     """Fly the emergency path on maps/single_box.yaml (rotor 4 lost at 1 s); return the detector.
 
@@ -606,8 +634,14 @@ def fly_path(start_w, seed, duration, esc=True):
     if not esc:
         RotorFailureDetector.update_telemetry = lambda self, rotor_speeds: True
     try:
+        from quad_emergency.core.detection import load_detection_config
+        from quad_emergency.core.sim import load_sim_config
         res, _ = run_mission(_find_data_file('maps', 'single_box.yaml'), start_w=start_w,
-                             failure_time=1.0, duration=duration, noise=True, seed=seed)
+                             failure_time=1.0, duration=duration, noise=True, seed=seed,
+                             sim_config=load_sim_config().with_overrides(
+                                 gyro_range=HIGH_RANGE_GYRO),
+                             detection_config=replace(load_detection_config(),
+                                                      gyro_clip=HIGH_RANGE_GYRO))
     finally:
         RotorFailureDetector.update_telemetry = saved
     det = next(c.detector for c in res.bus.components if hasattr(c, 'detector'))

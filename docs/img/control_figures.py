@@ -35,7 +35,7 @@ def fmt(z):
 
 
 def linear_tables():
-    sched = {p: GainSchedule(VEHICLE, (4,), FaultTolerantConfig(preset=p))
+    sched = {p: GainSchedule(VEHICLE, (4,), FaultTolerantConfig(preset=p, hover_preset=None))
              for p in ('paper', 'lag_aware')}
     lin, _ = sched['paper'].design_at_hover()
     np.set_printoptions(precision=4, suppress=True, linewidth=120)
@@ -56,8 +56,8 @@ def step_runs():
     goal = FIG5_GOAL
     fig, axes = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     for ax, preset in zip(axes, ('paper', 'lag_aware')):
-        cfg = ControllerConfig(precompute_failures=(4,),
-                               fault_tolerant=FaultTolerantConfig(preset=preset))
+        ft = FaultTolerantConfig(preset=preset, hover_preset=None)
+        cfg = ControllerConfig(precompute_failures=(4,), fault_tolerant=ft)
         log = fig5_step(VEHICLE, FlightController(VEHICLE, cfg), 20.0)
         err = np.linalg.norm(log[:, 1:4] - goal, axis=1)
         out = np.where(err > 0.5)[0]

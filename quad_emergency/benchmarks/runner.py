@@ -55,6 +55,9 @@ def run_suites(names, out_path, quick=False, section_dir=None):
         for name, text in sections.items():
             with open(os.path.join(section_dir, f'{name}.md'), 'w', encoding='utf-8') as f:
                 f.write(text)
+            embed = getattr(importlib.import_module(f'{__package__}.{name}'), 'EMBED', None)
+            if embed:
+                embed_section(os.path.join(os.path.dirname(section_dir), embed), name, text)
         for name in SUITES:
             path = os.path.join(section_dir, f'{name}.md')
             if os.path.exists(path):
@@ -66,3 +69,24 @@ def run_suites(names, out_path, quick=False, section_dir=None):
     with open(out_path, 'w', encoding='utf-8') as f:
         f.write(text)
     return text
+
+
+def embed_section(path, suite, text):
+    """Replace the block of ``suite`` in the Markdown file ``path`` with ``text``.
+
+    The block lies between ``<!-- bench:<suite> begin -->`` and ``<!-- bench:<suite> end -->``.
+
+    Raises
+    ------
+    ValueError
+        If the file lacks the markers (nothing is written).
+    """
+    begin, end = f'<!-- bench:{suite} begin -->', f'<!-- bench:{suite} end -->'
+    with open(path, encoding='utf-8') as f:
+        doc = f.read()
+    i, j = doc.find(begin), doc.find(end)
+    if i < 0 or j < i:
+        raise ValueError(f'{path}: no {begin} ... {end} block for suite {suite!r}')
+    body = text.split('\n', 2)[2] if text.startswith('## ') else text   # drop the heading
+    with open(path, 'w', encoding='utf-8') as f:
+        f.write(doc[:i + len(begin)] + '\n' + body.rstrip() + '\n' + doc[j:])

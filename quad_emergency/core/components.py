@@ -305,7 +305,7 @@ class ControllerComponent(Component):
     """
 
     name = CONTROLLER
-    inputs = (ODOM, SETPOINT, FAULT)
+    inputs = (ODOM, SETPOINT, FAULT, ROTOR_SPEEDS)
     outputs = (ROTOR_COMMAND, TRIM)
 
     def __init__(self, controller, vehicle, trim_rho=None):
@@ -329,6 +329,11 @@ class ControllerComponent(Component):
         """Store setpoints; run the law on due odometry; switch laws on a declaration."""
         if topic_name == SETPOINT:
             self.setpoint = sample
+            return []
+        if topic_name == ROTOR_SPEEDS:
+            measure = getattr(self.controller, 'measure_rotor_speeds', None)
+            if measure is not None:
+                measure(sample)
             return []
         if topic_name == ODOM:
             self.odom = sample

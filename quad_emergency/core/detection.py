@@ -126,7 +126,8 @@ class DetectionConfig:
     esc_timeout: float = 0.1                        # [s]
     stuck_samples: int = 4                          # [samples] identical vectors -> stuck
     noise_evidence: int = 32                        # [samples] changing before stuck arms
-    gyro_range: float = 139.6                       # [rad/s] full scale (8000 deg/s)
+    gyro_range: float = 139.6                       # [rad/s] beyond: implausible (8000 deg/s)
+    gyro_clip: float = 34.90658503988659            # [rad/s] full scale: clipped (2000 deg/s)
     specific_force_margin: float = 15.0             # [m/s^2] beyond full thrust / mass
     implausible_samples: int = 2                    # [samples] in a row -> implausible
     gap_angular_model_error: tuple = (3.0, 3.0, 5.0)   # [rad/s^2]
@@ -173,7 +174,7 @@ def _validate(c):
                 'airspeed_filter_time'):
         f.real(key, positive=True)
     for key in ('fit_allowance', 'warmup', 'momentum_model_error', 'min_loss_fraction',
-                'esc_relative_tolerance', 'specific_force_margin'):
+                'esc_relative_tolerance', 'specific_force_margin', 'gyro_clip'):
         f.real(key, nonnegative=True)
     for key in _PROBABILITIES + ('pair_prior',):
         p = f.real(key, positive=True)
@@ -828,6 +829,11 @@ class ImuHealth:
       ``specific_force_margin`` (drag, vibration), or a body-z component below minus the
       margin (the rotors only push along +z). A single such sample is skipped like a lost
       one.
+    * **Clipped**: a gyro axis at 98 % of ``gyro_clip`` (the sensor's full scale, +-2000 deg/s)
+      or beyond. The sample is skipped like a lost one, without counting as implausible: the
+      relaxed hover spins at 95 rad/s, so after the spin-up every sample clips, and a clipped
+      rate would make the monitor see a second failure that is not there. While the gyro
+      clips there is no second-failure monitor (docs/detection.md).
 
     Parameters
     ----------
@@ -850,9 +856,9 @@ class ImuHealth:
         c = self.config
         self.params, self.state = params, state
         params[[_k.HP_GYRO_RANGE, _k.HP_ACCEL_LIMIT, _k.HP_MARGIN, _k.HP_IMPLAUSIBLE,
-                _k.HP_STUCK, _k.HP_EVIDENCE]] = (
+                _k.HP_STUCK, _k.HP_EVIDENCE, _k.HP_CLIP]] = (
             c.gyro_range, self.accel_limit, c.specific_force_margin, c.implausible_samples,
-            c.stuck_samples, c.noise_evidence)
+            c.stuck_samples, c.noise_evidence, c.gyro_clip)
         self.reset()
 
     def reset(self):
@@ -867,7 +873,7 @@ class ImuHealth:
 
     @property
     def bad_sample(self):
-        """Return True if the latest sample is implausible (it is not used)."""
+        """Return True if the latest sample is implausible or clipped (it is not used)."""
         return bool(self.state[_k.HS_WHY])
 
     @property

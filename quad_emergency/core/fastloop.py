@@ -134,6 +134,8 @@ class FastLoop:
         sv[_loop.GROUND], sv[_loop.STEPS] = c.ground_height, sim._steps
         sv[_loop.NOISY] = 1.0 if c.noise else 0.0
         sv[_loop.WIND_VARIES] = 1.0 if sim._wind_varies else 0.0
+        sv[_loop.GYRO_LIMIT] = c.gyro_limit
+        sv[_loop.ODOM_LATENCY] = c.odometry_latency
         self.wind = sim._wind_a.copy()             # samples taken keep the simulator's array
         sv[_loop.GYRO_SD:_loop.ESC_SD + 1] = (c.gyro_noise, c.accel_noise, c.position_noise,
                                               c.velocity_noise, c.attitude_noise,
@@ -479,7 +481,7 @@ class FastLoop:
             self.fc.nominal._diag, *self.f_args, self.fc.motor.state, self.recorder.metrics,
             float(until), CHUNK, events[0].t if events else math.inf,
             bus_at, self.spv, self.logv, self.log_rows, self.log_sps, self.log_tilts, self.dv,
-            *self.det_args, *self.path_args)
+            *self.det_args, *self.path_args, sim._odom_ring, sim._odom_ring_idx)
         self.calls += 1
         self.kernel_steps += taken
         self._fresh += taken

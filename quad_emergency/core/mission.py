@@ -551,7 +551,8 @@ def run_mission(map_path=None, start_w=PAPER_START_W, failed_rotors=(4,), failur
                 duration=900.0, vehicle=None, config=None, landing_config=None,
                 sim_config=None, detection='detector', noise=None, seed=None, wind=None,
                 slow_latency='measured', engine='auto', plant_vehicle=None, site=None,
-                schedules=None, obstacle_map=None):
+                schedules=None, obstacle_map=None, controller_config=None,
+                detection_config=None):
     """Simulate the whole emergency landing; return (ScenarioResult, Mission).
 
     The vehicle hovers at ``start_w`` on four rotors; ``failed_rotors`` stop at
@@ -569,7 +570,9 @@ def run_mission(map_path=None, start_w=PAPER_START_W, failed_rotors=(4,), failur
     missions passes what it built once: ``obstacle_map`` (``map_path`` loaded), ``site`` (the
     map's :class:`~.landing.LandingSiteMap`, at ``landing_config.resolution``) and ``schedules``
     (the controller's gain schedules by failed rotors for ``vehicle``,
-    :class:`~.control.FlightController`; filled in as they are built).
+    :class:`~.control.FlightController`; filled in as they are built). ``controller_config``
+    is a controller file (default: the shipped config/controller.yaml), ``detection_config``
+    the detector's (a DetectionConfig, mapping or path; default config/detection.yaml).
     """
     import time
     from .components import LandingSpotComponent
@@ -597,14 +600,18 @@ def run_mission(map_path=None, start_w=PAPER_START_W, failed_rotors=(4,), failur
         duration=duration, start=tuple(float(c) for c in start_w), initial_trim='hover',
         failed_rotor=tuple(failed_rotors), failure_time=failure_time, detection=detection,
         map=map_path, noise=noise, seed=seed, wind=None if wind is None else tuple(wind),
-        log_rate=20.0, until_touchdown=True)
+        log_rate=20.0, until_touchdown=True, controller_config=controller_config)
     controller = None
     if schedules is not None:
         from .control import FlightController
-        controller = FlightController(vehicle, schedules=schedules)
+        controller = FlightController(vehicle, controller_config, schedules=schedules)
         schedules.update(controller.schedules)
+    detector = None
+    if detection == 'detector' and detection_config is not None:
+        from .detection import RotorFailureDetector
+        detector = RotorFailureDetector(vehicle, detection_config)
     result = run_scenario(scenario, vehicle, sim_config, controller=controller,
-                          guidance=mission.guidance,
+                          detector=detector, guidance=mission.guidance,
                           components=(mission.selector, mission.planner),
                           slow_latency=slow_latency, engine=engine,
                           plant_vehicle=plant_vehicle, obstacle_map=obstacle_map)

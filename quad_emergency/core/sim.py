@@ -45,6 +45,8 @@ from .fileio import ConfigError, Fields, load_yaml_mapping, replace_from_mapping
 from .signals import BatterySample, ImuSample, OdometrySample, RotorSpeeds
 
 DECAY_MODES = ('lag', 'instant')
+#: [rad/s] +-2000 deg/s, the full scale of common MEMS gyros (a few reach +-4000)
+GYRO_RANGE_2000DPS = math.radians(2000.0)
 _EPS_T = 1e-9     # [s] tolerance when comparing times (sample ticks, event times)
 
 
@@ -74,6 +76,8 @@ class SimConfig:
     attitude_noise: float = 0.005                     # [rad] odometry, small rotation per axis
     rate_noise: float = 0.02                          # [rad/s] odometry body rates
     esc_noise: float = 2.0                            # [rad/s] measured rotor speeds
+    gyro_range: float = GYRO_RANGE_2000DPS            # [rad/s] per axis; 0: never saturates
+    odometry_latency: float = 0.0                     # [s] measurement -> delivery
     wind: tuple = (0.0, 0.0, 0.0)                     # [m/s; world ENU] constant part
     turbulence_std: tuple = (0.0, 0.0, 0.0)           # [m/s] stationary std per axis
     turbulence_time_constant: tuple = (2.0, 2.0, 1.0)  # [s] first-order filter per axis
@@ -95,6 +99,11 @@ class SimConfig:
         """Return the file keys and values (the inverse of :func:`sim_config_from_mapping`)."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
+    @property
+    def gyro_limit(self):
+        """Return the gyro's clipping level [rad/s] (inf for ``gyro_range = 0``)."""
+        return self.gyro_range if self.gyro_range > 0.0 else math.inf
+
     def with_overrides(self, **changes):
         """Return a validated copy with some keys changed."""
         return replace(self, **changes)
@@ -111,7 +120,8 @@ def _validate(c):
                 'battery_energy', 'battery_voltage'):
         f.real(key, positive=True)
     for key in ('gyro_noise', 'accel_noise', 'position_noise', 'velocity_noise',
-                'attitude_noise', 'rate_noise', 'esc_noise', 'gust_start', 'motor_stop_speed'):
+                'attitude_noise', 'rate_noise', 'esc_noise', 'gust_start', 'motor_stop_speed',
+                'gyro_range', 'odometry_latency'):
         f.real(key, nonnegative=True)
     f.real('ground_height')
     for key in _VECTOR_KEYS:
@@ -120,6 +130,9 @@ def _validate(c):
     if c.dt > 0.01:
         f.fail('dt', f'{c.dt} s is too coarse for the 20 ms motor lag and the 15 Hz spin; '
                      f'use <= 0.01 s')
+    if c.odometry_latency > 1.0:
+        f.fail('odometry_latency', f'{c.odometry_latency} s: an estimate that old cannot fly '
+                                   f'a spinning vehicle; use <= 1 s')
     for key in ('imu_rate', 'odometry_rate', 'esc_rate'):
         if getattr(c, key) * c.dt > 1.0 + 1e-9:
             f.fail(key, f'{getattr(c, key)} Hz is faster than the simulation step '
@@ -253,6 +266,7 @@ class _Ticker:
 
 _EMPTY = np.zeros(4)
 _NO_ROW = np.zeros(3)
+_NO_ODOM_ROW = np.zeros(12)
 
 
 class Simulator:
@@ -280,6 +294,8 @@ class Simulator:
         c = self.config
         self._gyro_bias, self._accel_bias = np.array(c.gyro_bias), np.array(c.accel_bias)
         self._no_bias = np.zeros(4)
+        self._odom_sd = np.array([c.position_noise, c.velocity_noise, c.attitude_noise,
+                                  c.rate_noise])
         rng = rng if rng is not None else np.random.default_rng(self.config.seed)
         gyro, accel, odom, esc, wind = rng.spawn(5)
         self._noise_imu = _Normals(gyro, 3), _Normals(accel, 3)
@@ -324,6 +340,11 @@ class Simulator:
         self._ticks = {name: _Ticker(self._t, rate) for name, rate in (
             ('imu', c.imu_rate), ('odom', c.odometry_rate), ('esc', c.esc_rate))}
         self._imu = self._odom = self._esc = None
+        # measured, not yet delivered (latency): rows of stamp + 13 values, shared with the
+        # compiled loop (kernels.plant.ring_push / ring_deliver)
+        depth = int(math.ceil(c.odometry_latency * c.odometry_rate + 1e-9)) + 2
+        self._odom_ring = np.full((depth, 14), np.nan)
+        self._odom_ring_idx = np.zeros(2, dtype=np.int64)
         self._sample_sensors()
 
     @property
@@ -544,15 +565,30 @@ class Simulator:
 
     # -- sensors ----------------------------------------------------------------------------------
     def _sample_sensors(self):
-        """Record the samples due at the current time (built lazily when read)."""
+        """Record the samples due at the current time (built lazily when read).
+
+        An odometry measurement waits ``odometry_latency`` before it is delivered (stamped
+        with its measurement time); :meth:`reset` delivers its first one at once.
+        """
         t, s = self._t, self._s
         ticks = self._ticks
         noisy = self.config.noise
         if ticks['imu'].due(t):
             rows = (self._noise_imu[0].next(), self._noise_imu[1].next()) if noisy else None
             self._imu = (t, s, self._wind_a, self._eff_a, rows, self._touchdown is not None)
+        latency = self.config.odometry_latency
         if ticks['odom'].due(t):
-            self._odom = (t, s, self._noise_odom.next() if noisy else None)
+            rec = (t, s, self._noise_odom.next() if noisy else None)
+            if latency > 0.0 and self._odom is not None:
+                v = self._measure_odometry(rec)
+                _plant.ring_push(self._odom_ring, self._odom_ring_idx, t, v)
+            else:
+                self._odom = rec          # at once (and the first one after a reset)
+        if latency > 0.0:
+            row = np.empty(14)
+            if _plant.ring_deliver(self._odom_ring, self._odom_ring_idx, t, latency, row):
+                self._odom = OdometrySample(float(row[0]), row[1:4], row[4:7], row[7:11],
+                                            row[11:14])
         if ticks['esc'].due(t):
             self._esc = (t, s, self._noise_esc.next() if noisy else None)
 
@@ -585,13 +621,12 @@ class Simulator:
                      (1.0 - 2.0 * (qx * qx + qy * qy)) * g)
         else:
             _rb.specific_force(self._vp, s, wind, eff, sf, self._work)
-        if rows is None:
-            gyro, accel = s[10:13].copy(), sf
-        else:
-            c = self.config
-            gyro, accel = np.empty(3), np.empty(3)
-            _plant.add_noise(s[10:13], self._gyro_bias, c.gyro_noise, rows[0], gyro)
-            _plant.add_noise(sf, self._accel_bias, c.accel_noise, rows[1], accel)
+        c = self.config
+        gyro, accel = np.empty(3), np.empty(3)
+        noisy = rows is not None
+        g_row, a_row = rows if noisy else (_NO_ROW, _NO_ROW)
+        _plant.sense_imu(self._vp, s, sf, self._gyro_bias, self._accel_bias, c.gyro_noise,
+                         c.accel_noise, g_row, a_row, noisy, c.gyro_limit, gyro, accel)
         self._imu = ImuSample(t, gyro, accel)
         return self._imu
 
@@ -600,19 +635,19 @@ class Simulator:
         rec = self._odom
         if isinstance(rec, OdometrySample):
             return rec
-        t, s, n = rec
-        if n is None:
-            v = s[0:13].copy()
-        else:
-            c = self.config
-            v, zero = np.empty(13), self._no_bias
-            _plant.add_noise(s[0:3], zero, c.position_noise, n[0:3], v[0:3])
-            _plant.add_noise(s[3:6], zero, c.velocity_noise, n[3:6], v[3:6])
-            sa = c.attitude_noise
-            _plant.perturb_quaternion(s[6:10], sa * n[6], sa * n[7], sa * n[8], v[6:10])
-            _plant.add_noise(s[10:13], zero, c.rate_noise, n[9:12], v[10:13])
+        t = rec[0]
+        v = self._measure_odometry(rec)
         self._odom = OdometrySample(t, v[0:3], v[3:6], v[6:10], v[10:13])
         return self._odom
+
+    def _measure_odometry(self, rec):
+        """Return the odometry values (13,) of a lazy record (t, state, noise row or None)."""
+        _, s, n = rec
+        v = np.empty(13)
+        noisy = n is not None
+        _plant.sense_odometry(self._vp, s, self._odom_sd, n if noisy else _NO_ODOM_ROW, noisy,
+                              self.config.gyro_limit, v)
+        return v
 
     def truth(self):
         """Return the noise-free state now as an OdometrySample."""

@@ -79,7 +79,7 @@ TOPICS = (
           SIMULATOR, (CONTROLLER, GUIDANCE),
           'state estimate: pose map -> base_link (ENU), twist in base_link (REP-105)'),
     Topic(ROTOR_SPEEDS, 'RotorSpeeds', 'sensor_msgs/JointState', SENSOR, 50, '1 kHz', '',
-          SIMULATOR, (DETECTOR,),
+          SIMULATOR, (DETECTOR, CONTROLLER),
           'ESC telemetry: rotor_1..rotor_4, signed velocity [rad/s] about body z'),
     Topic(ROTOR_COMMAND, 'RotorSpeeds', 'sensor_msgs/JointState', COMMAND, 10, '500 Hz',
           '', CONTROLLER, (SIMULATOR, DETECTOR),

@@ -24,7 +24,9 @@ REQUIRED_KEYS = (
     'air_density', 'rotor_spin', 'rotor_tilt', 'max_rotor_speed', 'motor_time_constant',
     'translational_drag', 'rotational_drag',
 )
-OPTIONAL_KEYS = ('max_rotor_acceleration',)
+OPTIONAL_KEYS = ('max_rotor_acceleration', 'center_of_mass', 'sensor_position')
+#: the optional 3-vectors [m; body FLU] measured from the hub centre (where the arms meet)
+_POINT_KEYS = ('center_of_mass', 'sensor_position')
 
 #: Largest static thrust-to-weight ratio of the four rotors at max_rotor_speed [-]. Racing
 #: quadrotors reach about 10-20; beyond this the mass or the rotor is not physical (a 1e-9 kg
@@ -43,6 +45,12 @@ class Vehicle:
 
     The derived arrays (``rotor_pos_b``, ``thrust_axis_b``, ...) are computed once at
     construction so that the dynamics can use them in a hot loop.
+
+    Positions are about the centre of mass: ``center_of_mass`` (from the hub centre, where
+    the arms meet; in the body x-y plane) moves every hub by ``-center_of_mass``, and the
+    sensor lever arm ``sensor_pos_b = sensor_position - center_of_mass`` is where the IMU and
+    the odometry's reference point sit (the simulator measures there, the controller
+    compensates with its vehicle file's value). The inertia is about the centre of mass.
     """
 
     mass: float                          # [kg]
@@ -63,8 +71,11 @@ class Vehicle:
     translational_drag: tuple            # [N s/m] K_D diagonal, body axes
     rotational_drag: tuple               # [N m s] K_d diagonal, body axes
     max_rotor_acceleration: float = 4.0e4  # [rad/s^2] motor slew-rate limit
+    center_of_mass: tuple = (0.0, 0.0, 0.0)   # [m; body FLU] from the hub centre, z = 0
+    sensor_position: tuple = (0.0, 0.0, 0.0)  # [m; body FLU] IMU / odometry point, ditto
 
     rotor_pos_b: np.ndarray = field(init=False, repr=False, compare=False)
+    sensor_pos_b: np.ndarray = field(init=False, repr=False, compare=False)
     arm_axis_b: np.ndarray = field(init=False, repr=False, compare=False)
     thrust_axis_b: np.ndarray = field(init=False, repr=False, compare=False)
     spin: np.ndarray = field(init=False, repr=False, compare=False)
@@ -82,8 +93,10 @@ class Vehicle:
         alpha = np.asarray(self.rotor_tilt, dtype=float)[:, None]
         thrust_axis = np.cos(alpha) * z[None, :] - np.sin(alpha) * y_m
         ip = self.rotor_inertia_zz
+        com = np.asarray(self.center_of_mass, dtype=float)
         for name, value in (
-                ('rotor_pos_b', self.arm_length * x_m),
+                ('rotor_pos_b', self.arm_length * x_m - com),     # hubs about the CoM
+                ('sensor_pos_b', np.asarray(self.sensor_position, dtype=float) - com),
                 ('arm_axis_b', x_m),
                 ('thrust_axis_b', thrust_axis),
                 ('spin', np.asarray(self.rotor_spin, dtype=float)),
@@ -142,6 +155,14 @@ def _validate(v):
         f.fail('blade_radius', f'{v.blade_radius} m: adjacent propellers would overlap '
                                f'(arm_length {v.arm_length} m)')
     _check_scales(v, f)
+    for key in _POINT_KEYS:
+        point = f.vector(key, 3)
+        if math.hypot(*point) > 0.5 * v.arm_length:
+            f.fail(key, f'{list(point)!r} m lies more than half the arm length '
+                        f'({v.arm_length} m) from the hub centre')
+    if v.center_of_mass[2] != 0.0:
+        f.fail('center_of_mass', f'z = {v.center_of_mass[2]!r} m: the model keeps the hubs in '
+                                 f'the body x-y plane through the centre of mass (z = 0)')
     if not math.isclose(v.rotational_drag[2], v.yaw_drag, rel_tol=1e-9, abs_tol=1e-15):
         f.fail('rotational_drag', f'rotational_drag[2] (K_d,z = {v.rotational_drag[2]!r}) '
                                   f'must equal yaw_drag (beta = {v.yaw_drag!r}): they are '
@@ -190,7 +211,7 @@ def vehicle_from_mapping(data, where='vehicle'):
     for key in REQUIRED_KEYS + OPTIONAL_KEYS:
         if key not in data:
             continue
-        if key in ('inertia', 'translational_drag', 'rotational_drag'):
+        if key in ('inertia', 'translational_drag', 'rotational_drag') + _POINT_KEYS:
             kwargs[key] = f.vector(key, 3)
         elif key in ('rotor_spin', 'rotor_tilt'):
             kwargs[key] = f.vector(key, ROTOR_COUNT)

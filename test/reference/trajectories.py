@@ -9,7 +9,10 @@ current code and compares. Regenerate only for an intended change of the physics
 (``python test/reference/trajectories.py``), and say so in the commit.
 
 The slow components' latency is fixed (not measured wall time) so that a run is a function of
-its seed alone.
+its seed alone. The sensors and the controller are those of 2026-12-15 (:data:`IDEAL_SENSORS`:
+a gyro that never saturates, the sensor at the centre of mass, no odometry latency;
+:data:`CONTROLLER`: no ESC telemetry, no yaw model, no integrals); the realistic defaults
+added later have their own tests (test_robustness.py).
 """
 
 import os
@@ -20,16 +23,23 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 STORE = os.path.join(HERE, 'trajectories.npz')
 SLOW_LATENCY = 0.05      # [s] the selector's and the planner's answer delay (fixed)
 DURATION = 10.0          # [s] every closed-loop case but the mission
+#: the simulator's sensors when the references were frozen (SimConfig overrides)
+IDEAL_SENSORS = {'gyro_range': 0.0, 'odometry_latency': 0.0}
+#: the controller file of then (the later additions off)
+CONTROLLER = os.path.join(HERE, 'controller_2026-12-15.yaml')
 
 #: name -> (scenario file, overrides); noise on uses the scenario's seed (or 0)
 CASES = {}
 for _noise in (False, True):
     _tag = 'noise' if _noise else 'clean'
-    CASES[f'hover_{_tag}'] = ('nominal_hover', dict(noise=_noise, seed=1))
-    CASES[f'step_{_tag}'] = ('step', dict(noise=_noise, seed=0))
+    CASES[f'hover_{_tag}'] = ('nominal_hover', dict(
+        noise=_noise, seed=1, sim=IDEAL_SENSORS, controller_config=CONTROLLER))
+    CASES[f'step_{_tag}'] = ('step', dict(
+        noise=_noise, seed=0, sim=IDEAL_SENSORS, controller_config=CONTROLLER))
     for _k in (1, 2, 3, 4):
         CASES[f'fail_r{_k}_{_tag}'] = ('failure_at_hover', dict(
-            noise=_noise, seed=0, failed_rotor=(_k,), detection='detector'))
+            noise=_noise, seed=0, failed_rotor=(_k,), detection='detector', sim=IDEAL_SENSORS,
+            controller_config=CONTROLLER))
 MISSION = 'mission_noise'
 STREAMS = 'sensor_streams'
 STREAM_STEPS = 1000
@@ -45,7 +55,8 @@ def sensor_streams():
     from quad_emergency.core.dynamics import make_state
     from quad_emergency.core.sim import SimConfig, Simulator
     from quad_emergency.core.vehicle import load_vehicle
-    sim = Simulator(load_vehicle(), SimConfig(seed=7), make_state((1.0, 2.0, 0.0)))
+    sim = Simulator(load_vehicle(), SimConfig(seed=7, **IDEAL_SENSORS),
+                    make_state((1.0, 2.0, 0.0)))
     rows = []
     for _ in range(STREAM_STEPS):
         sim.step((0.0, 0.0, 0.0, 0.0))
@@ -59,7 +70,10 @@ def run_case(name):
     """Return {'log': (n, 17), 'declared': [t or nan, rotors...]} for case ``name``."""
     if name == MISSION:
         from quad_emergency.core.mission import run_mission
-        result, _ = run_mission(noise=True, seed=0, slow_latency=SLOW_LATENCY)
+        from quad_emergency.core.sim import load_sim_config
+        sim = load_sim_config().with_overrides(**IDEAL_SENSORS)
+        result, _ = run_mission(noise=True, seed=0, slow_latency=SLOW_LATENCY, sim_config=sim,
+                                controller_config=CONTROLLER)
     else:
         from quad_emergency.core.scenario import load_scenario, run_scenario
         scenario_name, overrides = CASES[name]

@@ -64,12 +64,14 @@ def speeds_for_thrusts(rotors, thrusts, omega_b, v_air_b, max_speed, active=(Tru
 
 
 class MotorEstimate:
-    """Open-loop estimate of the rotor speeds from the commands (first-order motor lag).
+    """Estimate of the rotor speeds: the motor lag on the commands, corrected by ESC telemetry.
 
-    The controller does not measure rotor speeds (odometry carries none); it runs the motor
-    model ``omega' = (omega_cmd - omega) / T_m`` (slew-rate limited) on its own commands, held
-    between updates (:func:`quad_emergency.core.kernels.motor.advance`). Used for the
-    thrust-lag states of the fault-tolerant LQR and for the rotor angular momentum.
+    The motor model ``omega' = (omega_cmd - omega) / T_m`` (slew-rate limited) runs on the
+    controller's own commands, held between updates
+    (:func:`quad_emergency.core.kernels.motor.advance`); each ESC telemetry sample
+    (:meth:`measure`) is blended in with the weight ``gain`` (:func:`~quad_emergency.core.
+    kernels.motor.fuse`; 0: open loop). Used for the thrust-lag states of the fault-tolerant
+    LQR, its yaw-rate model and the rotor angular momentum.
 
     The estimate is one float64 vector, :attr:`state` (layout in :mod:`..kernels.motor`),
     shared with the compiled laws; :attr:`speeds` and :attr:`command` are views into it.
@@ -79,13 +81,19 @@ class MotorEstimate:
     vehicle : Vehicle
     speeds : sequence of 4 floats, optional
         Initial rotor speeds [rad/s].
+    gain : float
+        Weight of a telemetry sample in [0, 1] (0: the motor model alone).
     """
 
-    def __init__(self, vehicle, speeds=(0.0, 0.0, 0.0, 0.0)):
+    def __init__(self, vehicle, speeds=(0.0, 0.0, 0.0, 0.0), gain=0.0):
         self.vp = pack_vehicle(vehicle)                    # kernel parameter vector
         self.tm = vehicle.motor_time_constant              # [s]
         self.max_accel = vehicle.max_rotor_acceleration    # [rad/s^2]
+        if not 0.0 <= gain <= 1.0:
+            raise ValueError(f'rotor-speed gain must lie in [0, 1], got {gain!r}')
         self.state = np.full(_motor.SIZE, np.nan)
+        self.state[_motor.GAIN] = gain
+        self.state[_motor.TRUSTED:_motor.TRUSTED + 4] = 1.0
         self.reset(None, speeds)
 
     @property
@@ -121,6 +129,18 @@ class MotorEstimate:
         self.speeds = speeds
         self.command = speeds
         self.t = t
+        self.state[_motor.MEASURED_T] = self.state[_motor.FUSED_T] = np.nan
+
+    def measure(self, t, speeds):
+        """Take ESC telemetry: measured signed speeds (4,) [rad/s] stamped ``t`` [s].
+
+        Fused at the next :meth:`advance`; an older or repeated stamp is ignored.
+        """
+        _motor.measure(self.state, float(t), np.asarray(speeds, dtype=float))
+
+    def distrust(self, rotor):
+        """Stop fusing the telemetry of ``rotor`` (0-based; e.g. it has failed)."""
+        self.state[_motor.TRUSTED + rotor] = 0.0
 
     def advance(self, t):
         """Propagate the estimate to time ``t`` [s] under the held command; return the speeds."""

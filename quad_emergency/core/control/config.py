@@ -5,10 +5,15 @@ fails at start-up with :class:`ControllerConfigError` naming the file, key and v
 """
 
 from dataclasses import dataclass, field, replace
+import math
 import os
 
 from ..fileio import ConfigError, Fields, load_yaml_mapping
 from ..vehicle import _find_data_file
+
+
+#: [rad/s] +-2000 deg/s, the gyro full scale the shipped controller assumes
+GYRO_RANGE_2000DPS = math.radians(2000.0)
 
 
 class ControllerConfigError(ConfigError):
@@ -51,6 +56,8 @@ class LqrPreset:
 PAPER_PRESET = LqrPreset('paper', q=(10.0, 1.0, 20.0, 20.0), r=(5.0, 1.0), thrust_lag=False)
 LAG_AWARE_PRESET = LqrPreset('lag_aware', q=(10.0, 1.0, 2.0e4, 2.0e4), r=(5.0, 1.0),
                              thrust_lag=True)
+ROBUST_HOLD_PRESET = LqrPreset('robust_hold', q=(1.0, 0.1, 5.0e4, 5.0e4), r=(5.0, 1.0),
+                               thrust_lag=True)
 
 
 @dataclass(frozen=True)
@@ -58,15 +65,20 @@ class FaultTolerantConfig:
     """Parameters of the fault-tolerant law (paper sec. III-B) and of the spin-up schedule."""
 
     preset: str = 'lag_aware'                     # name of the LQR preset in use
-    presets: tuple = (PAPER_PRESET, LAG_AWARE_PRESET)
+    hover_preset: str = 'robust_hold'             # preset at the hold (None: ``preset``)
+    hover_blend_end: float = 0.9                  # [-] |r| / |r_bar| from which it is used
+    presets: tuple = (PAPER_PRESET, LAG_AWARE_PRESET, ROBUST_HOLD_PRESET)
     rho: float = 0.0                              # [-] eq. (add_constraints) of the trim
     damping: float = 0.65                         # [-] xi of eq. (acc_des)
     natural_frequency: float = 0.8                # [rad/s] omega_n of eq. (acc_des)
     max_horizontal_acceleration: float = 3.0      # [m/s^2] |a_xy,des| at the relaxed hover
     spin_up_horizontal_acceleration: float = 0.0  # [m/s^2] |a_xy,des| while |r| < fade_start
     max_vertical_acceleration: float = 4.0        # [m/s^2] |a_z,des|
-    altitude_integral_gain: float = 0.0           # [1/s^3] added to eq. (acc_des) on z
+    altitude_integral_gain: float = 0.2           # [1/s^3] added to eq. (acc_des) on z
     altitude_integral_limit: float = 1.0          # [m/s^2]
+    position_integral_gain: float = 0.0           # [1/s^3] the same on x and y
+    position_integral_limit: float = 1.0          # [m/s^2]
+    integral_band: float = 1.0                    # [m] |error| within which integrals run
     max_tilt: float = 0.6                         # [rad] tilt beyond which thrust is not raised
     hold_attitude_in_spin_up: bool = True         # keep the take-over thrust direction
     second_input: bool = True                     # use the opposite rotor during spin-up
@@ -87,9 +99,9 @@ class FaultTolerantConfig:
                                     f'(known: {", ".join(p.name for p in self.presets)})')
 
     def with_preset(self, name):
-        """Return a copy that selects preset ``name``."""
+        """Return a copy that flies preset ``name`` throughout (no other ``hover_preset``)."""
         self.preset_named(name)
-        return replace(self, preset=name)
+        return replace(self, preset=name, hover_preset=None)
 
 
 @dataclass(frozen=True)
@@ -97,6 +109,8 @@ class ControllerConfig:
     """All controller parameters; ``rate_hz`` is the inner-loop rate of both laws."""
 
     rate_hz: float = 500.0                        # [Hz]
+    rotor_speed_gain: float = 0.3                 # [-] weight of an ESC sample (0: open loop)
+    gyro_range: float = GYRO_RANGE_2000DPS        # [rad/s] where the gyro clips (0: never)
     nominal: NominalConfig = field(default_factory=NominalConfig)
     fault_tolerant: FaultTolerantConfig = field(default_factory=FaultTolerantConfig)
     precompute_failures: tuple = (1, 2, 3, 4)     # failed rotors whose gains are built first
@@ -108,7 +122,8 @@ _NOMINAL_SCALARS = ('integral_limit', 'max_tilt', 'max_vertical_acceleration', '
 _FT_POSITIVE = ('damping', 'natural_frequency', 'max_horizontal_acceleration',
                 'max_vertical_acceleration', 'max_tilt', 'second_input_weight', 'fade_end')
 _FT_NONNEGATIVE = ('rho', 'spin_up_horizontal_acceleration', 'altitude_integral_gain',
-                   'altitude_integral_limit', 'fade_start', 'min_thrust')
+                   'altitude_integral_limit', 'position_integral_gain',
+                   'position_integral_limit', 'integral_band', 'fade_start', 'min_thrust')
 
 
 def _bool(f, key, default):
@@ -145,7 +160,8 @@ def _preset(f, name):
 
 def _fault_tolerant(f):
     d = FaultTolerantConfig()
-    known = _FT_POSITIVE + _FT_NONNEGATIVE + ('preset', 'presets', 'second_input',
+    known = _FT_POSITIVE + _FT_NONNEGATIVE + ('preset', 'hover_preset', 'hover_blend_end',
+                                              'presets', 'second_input',
                                               'hold_attitude_in_spin_up',
                                               'schedule_points', 'schedule_span')
     f.check_keys((), known)
@@ -170,8 +186,21 @@ def _fault_tolerant(f):
             f.fail('presets', f'expected a mapping of preset names, got {raw!r}')
         kw['presets'] = tuple(_preset(Fields(v, f'{f.where}: presets: {k}', f.error), str(k))
                               for k, v in raw.items())
+    kw['hover_blend_end'] = f.real('hover_blend_end', d.hover_blend_end, positive=True)
     cfg = FaultTolerantConfig(**kw)
     cfg = replace(cfg, preset=f.text('preset', d.preset))
+    names = [p.name for p in cfg.presets]
+    if 'hover_preset' not in f.data:         # the default, where it exists and fits
+        fits = d.hover_preset in names and \
+            cfg.preset_named(d.hover_preset).thrust_lag == cfg.preset_named().thrust_lag
+        cfg = replace(cfg, hover_preset=d.hover_preset if fits else None)
+    elif f.data['hover_preset'] is None:     # null: the spin-up preset throughout
+        cfg = replace(cfg, hover_preset=None)
+    else:
+        cfg = replace(cfg, hover_preset=f.text('hover_preset'))
+        if cfg.hover_preset not in names:
+            f.fail('hover_preset', f'unknown preset {cfg.hover_preset!r} (known: '
+                                   f'{", ".join(names)})')
     cfg.preset_named()
     return cfg
 
@@ -185,15 +214,21 @@ def controller_config_from_mapping(data, where='controller'):
         On an unknown key, a wrong type, NaN/inf or an out-of-range value.
     """
     f = Fields(data, where, ControllerConfigError)
-    f.check_keys((), ('rate_hz', 'nominal', 'fault_tolerant', 'precompute_failures'))
+    f.check_keys((), ('rate_hz', 'rotor_speed_gain', 'gyro_range', 'nominal', 'fault_tolerant',
+                      'precompute_failures'))
     rate = f.real('rate_hz', ControllerConfig.rate_hz, positive=True)
+    gain = f.real('rotor_speed_gain', ControllerConfig.rotor_speed_gain, nonnegative=True)
+    if gain > 1.0:
+        f.fail('rotor_speed_gain', f'expected a weight in [0, 1], got {gain!r}')
+    gyro_range = f.real('gyro_range', ControllerConfig.gyro_range, nonnegative=True)
     if rate < 500.0:
         f.fail('rate_hz', f'the inner loop must run at >= 500 Hz, got {rate!r}')
     pre = f.data.get('precompute_failures', [1, 2, 3, 4])
     if not isinstance(pre, (list, tuple)) or any(
             isinstance(k, bool) or k not in (1, 2, 3, 4) for k in pre):
         f.fail('precompute_failures', f'expected a list of rotor numbers 1..4, got {pre!r}')
-    return ControllerConfig(rate_hz=rate, nominal=_nominal(_section(f, 'nominal')),
+    return ControllerConfig(rate_hz=rate, rotor_speed_gain=gain, gyro_range=gyro_range,
+                            nominal=_nominal(_section(f, 'nominal')),
                             fault_tolerant=_fault_tolerant(_section(f, 'fault_tolerant')),
                             precompute_failures=tuple(int(k) for k in pre))
 

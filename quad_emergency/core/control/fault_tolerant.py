@@ -70,7 +70,8 @@ class GainSchedule:
         1-based failed rotor(s).
     config : FaultTolerantConfig, optional
     preset : str, optional
-        LQR preset name (default ``config.preset``).
+        LQR preset name (default ``config.preset``, blended into ``config.hover_preset`` at
+        the hold); given, it is flown throughout.
 
     Raises
     ------
@@ -81,6 +82,12 @@ class GainSchedule:
     def __init__(self, vehicle, failed_rotors, config=None, preset=None):
         self.config = config = config or FaultTolerantConfig()
         self.preset = config.preset_named(preset)
+        self.hover_preset = self.preset if preset is not None or not config.hover_preset \
+            else config.preset_named(config.hover_preset)
+        if self.hover_preset.thrust_lag != self.preset.thrust_lag:
+            raise ControlDesignError(
+                f'hover_preset {self.hover_preset.name!r} and preset {self.preset.name!r} must '
+                f'agree on thrust_lag (the schedule interpolates gains of one state vector)')
         self.roles = roles = failure_roles(failed_rotors)
         model = QuadrotorModel(vehicle)
         self.hover = relaxed_hover_trim(vehicle, roles, config.rho, model=model)
@@ -100,14 +107,8 @@ class GainSchedule:
         self.designs = []
         self.models = []
         for tr in trims:
-            lin = linearize(vehicle, roles, tr, model=model)
+            lin = self.design_model(linearize(vehicle, roles, tr, model=model), tr.r)
             w = self.weight(tr.r)
-            if self.positive_only and w < 1e-3:
-                # the opposite rotor stays off here: it is not part of the design model
-                b, e = lin.b.copy(), lin.e.copy()
-                b[:, 1] = 0.0
-                e[:, 1] = 0.0
-                lin = replace(lin, b=b, e=e)
             if roles.opposite is None or (self.positive_only and (
                     not config.second_input or w < 1e-3)):
                 u2 = None
@@ -116,7 +117,8 @@ class GainSchedule:
             else:
                 u2 = self.preset.r[1]
             self.models.append(lin)
-            self.designs.append(design(lin, roles, self.preset, vehicle.motor_time_constant, u2))
+            self.designs.append(design(lin, roles, self.preset_at(tr.r),
+                                       vehicle.motor_time_constant, u2))
         self.table = _law.pack_schedule(
             [d.k for d in self.designs],
             [[t.omega_body[0], t.omega_body[1], t.n[0], t.n[1]] for t in trims],
@@ -125,6 +127,44 @@ class GainSchedule:
         self.n_states = int(self.designs[0].k.shape[1])      # 4, or 6 with the thrust lag
         self.r0 = float(self.r_grid[0])                       # [rad/s] first node
         self.dr = float(self.r_grid[1] - self.r_grid[0])      # [rad/s] node spacing
+
+    def preset_at(self, r):
+        """Return the LQR weights at yaw rate ``r`` [rad/s].
+
+        ``preset`` while the vehicle spins up (|r| <= fade_end), ``hover_preset`` from
+        ``hover_blend_end`` r_bar on (the hold), geometric interpolation of every weight in
+        between (raised cosine in |r|).
+        """
+        a, b = self.preset, self.hover_preset
+        if a is b:
+            return a
+        lo = self.config.fade_end
+        hi = max(lo + 1e-9, self.config.hover_blend_end * abs(self.r_bar))
+        x = min(1.0, max(0.0, (abs(r) - lo) / (hi - lo)))
+        w = 0.5 * (1.0 - math.cos(math.pi * x))
+        if w <= 0.0:
+            return a
+        if w >= 1.0:
+            return b
+
+        def mix(u, v):
+            return tuple(float(p ** (1.0 - w) * q ** w) if p > 0.0 and q > 0.0 else
+                         (1.0 - w) * p + w * q for p, q in zip(u, v))
+        return replace(a, name=f'{a.name}~{b.name}', q=mix(a.q, b.q), r=mix(a.r, b.r),
+                       q_lag=mix(a.q_lag, b.q_lag))
+
+    def design_model(self, lin, r):
+        """Return the linearisation ``lin`` at yaw rate ``r`` as the design sees it.
+
+        Where the positive-only opposite rotor has faded out (w < 1e-3) it stays off: its
+        B and E columns are zeroed (it is not part of the design model there).
+        """
+        if not (self.positive_only and self.weight(r) < 1e-3):
+            return lin
+        b, e = lin.b.copy(), lin.e.copy()
+        b[:, 1] = 0.0
+        e[:, 1] = 0.0
+        return replace(lin, b=b, e=e)
 
     def weight(self, r):
         """Return the second-input weight w(r) (0 when u2 is not a spin-up aid)."""
@@ -181,9 +221,13 @@ class FaultTolerantController:
         Precomputed schedule for this vehicle, failure and preset (built if None).
     motor : MotorEstimate, optional
         Shared rotor-speed estimate (the supervisor's); a new one if None.
+    gyro_range : float
+        [rad/s] where the vehicle's gyro clips (0: never); beyond it the law carries the yaw
+        rate on with its model (:func:`quad_emergency.core.kernels.fault_tolerant.yaw_rate`).
     """
 
-    def __init__(self, vehicle, failed_rotors, config=None, schedule=None, motor=None):
+    def __init__(self, vehicle, failed_rotors, config=None, schedule=None, motor=None,
+                 gyro_range=0.0):
         self.vehicle = vehicle
         self.config = config = config or FaultTolerantConfig()
         self.schedule = schedule or GainSchedule(vehicle, failed_rotors, config)
@@ -198,9 +242,10 @@ class FaultTolerantController:
         for i in self._running():
             self.active[i] = True
         self.vp = self.rotors.vp                         # kernel parameter vector
-        self.cfg = _law.pack_config(config, self.schedule)
+        self.cfg = _law.pack_config(config, self.schedule, gyro_range)
         self.state = np.full(_law.STATE_SIZE, np.nan)   # layout in kernels.fault_tolerant
         self.state[_law.Z_INTEGRAL] = 0.0
+        self.state[_law.XY_INTEGRAL:_law.XY_INTEGRAL + 2] = 0.0
         self._diag = np.zeros(_law.DIAG_SIZE)
         self._has_status = False
         self._zero3 = np.zeros(3)
@@ -230,13 +275,15 @@ class FaultTolerantController:
     def status(self):
         """Return the diagnostics of the last :meth:`update` (dict; empty before the first).
 
-        ``r`` [rad/s], ``weight`` [-], ``u`` (u1, u2) [N], ``thrusts`` (4) [N], ``n_w_des``
-        [-; world ENU], ``tilt_n`` [rad] (angle of n_bar from world z).
+        ``r`` [rad/s] (the yaw rate in use), ``r_modelled`` (True while the gyro clips and
+        ``r`` comes from the yaw model), ``weight`` [-], ``u`` (u1, u2) [N], ``thrusts`` (4)
+        [N], ``n_w_des`` [-; world ENU], ``tilt_n`` [rad] (angle of n_bar from world z).
         """
         if not self._has_status:
             return {}
         d = self._diag
-        return {'r': float(d[_law.D_R]), 'weight': float(d[_law.D_WEIGHT]),
+        return {'r': float(d[_law.D_R]), 'r_modelled': bool(d[_law.D_R_MODEL]),
+                'weight': float(d[_law.D_WEIGHT]),
                 'u': d[_law.D_U:_law.D_U + 2].copy(),
                 'thrusts': d[_law.D_THRUSTS:_law.D_THRUSTS + 4].tolist(),
                 'n_w_des': d[_law.D_N_DES:_law.D_N_DES + 3].copy(),
@@ -251,10 +298,29 @@ class FaultTolerantController:
     def reset(self, t=None, motor_speeds=None):
         """Clear the integrator; optionally set the rotor-speed estimate at time ``t``."""
         self.z_integral = 0.0
+        self.state[_law.XY_INTEGRAL:_law.XY_INTEGRAL + 2] = 0.0
         self.hold_acc = None
         self.t_last = t
+        self.state[_law.R_HAT] = self.state[_law.R_DOT] = np.nan
         if motor_speeds is not None:
             self.motor.reset(t, motor_speeds)
+
+    def take_over_integrals(self, acc_w):
+        """Start the integrals where the nominal law's were (a bumpless take-over).
+
+        ``acc_w`` (3,) [m/s^2; world ENU] is the acceleration the nominal integrators added
+        (:attr:`NominalController.integral_acceleration`): a thrust deficit the model does not
+        have is carried over instead of being found again while the vehicle sinks. Each axis
+        is clamped to its limit; an axis whose integral is off stays 0.
+        """
+        c = self.config
+        for j, gain, limit in ((0, c.position_integral_gain, c.position_integral_limit),
+                               (1, c.position_integral_gain, c.position_integral_limit),
+                               (2, c.altitude_integral_gain, c.altitude_integral_limit)):
+            if gain > 0.0:
+                a = min(limit, max(-limit, float(acc_w[j])))
+                k = _law.Z_INTEGRAL if j == 2 else _law.XY_INTEGRAL + j
+                self.state[k] = -a / gain
 
     def update(self, t, odom, setpoint_w, velocity_w=None):
         """Return signed rotor-speed commands (4,) [rad/s] for odometry ``odom`` at ``t`` [s].

@@ -60,6 +60,15 @@ class NominalController:
         self._zero3 = np.zeros(3)
 
     @property
+    def integral_acceleration(self):
+        """Return what the integrators add to the demanded acceleration (3,) [m/s^2; world].
+
+        ``-K_I * integral`` per axis: the thrust the vehicle needs beyond its model (a weaker
+        rotor, a heavier payload), handed to the fault-tolerant law at a declaration.
+        """
+        return -self.cfg[_law.KI:_law.KI + 3] * self.integral
+
+    @property
     def integral(self):
         """Position error integrals (3,) [m s; world ENU] (a view: writes go to the state)."""
         return self.state[_law.INTEGRAL:_law.INTEGRAL + 3]

@@ -41,7 +41,7 @@ class FlightController:
         self.vehicle = vehicle
         self.config = config
         self.period = 1.0 / config.rate_hz
-        self.motor = MotorEstimate(vehicle)
+        self.motor = MotorEstimate(vehicle, gain=config.rotor_speed_gain)
         self.nominal = NominalController(vehicle, config.nominal, motor=self.motor)
         self.schedules = dict(schedules or {})
         for k in config.precompute_failures:
@@ -65,6 +65,14 @@ class FlightController:
         self.motor.reset(t, rotor_speeds)
         self.command = np.array(rotor_speeds, dtype=float)
 
+    def measure_rotor_speeds(self, sample):
+        """Take ESC telemetry (a RotorSpeeds: stamp [s], signed speeds [rad/s]).
+
+        It corrects the rotor-speed estimate of both laws at their next update
+        (:meth:`MotorEstimate.measure`).
+        """
+        self.motor.measure(sample.t, sample.speeds)
+
     def declare_failure(self, failed_rotors, t):
         """Switch to the fault-tolerant law for ``failed_rotors`` (1-based) from time ``t`` [s].
 
@@ -83,9 +91,13 @@ class FlightController:
         for k in key:                               # a failed rotor makes nothing any more
             self.motor.speeds[k - 1] = 0.0
             self.motor.command[k - 1] = 0.0
+            self.motor.distrust(k - 1)
         self.fault_tolerant = FaultTolerantController(
-            self.vehicle, key, self.config.fault_tolerant, schedule=schedule, motor=self.motor)
+            self.vehicle, key, self.config.fault_tolerant, schedule=schedule, motor=self.motor,
+            gyro_range=self.config.gyro_range)
         self.fault_tolerant.reset(t)
+        if self.mode == NOMINAL:
+            self.fault_tolerant.take_over_integrals(self.nominal.integral_acceleration)
         self.failed_rotors = key
         self.failure_declared_at = t
         self.mode = FAULT_TOLERANT

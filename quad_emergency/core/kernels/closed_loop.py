@@ -33,12 +33,13 @@ import numpy as np
 
 from . import fault_tolerant as _ft
 from . import nominal as _nominal
+from .motor import measure as measure_speeds
 from .detection import CMD_OUT_OF_ORDER, QUEUE_FULL, ST_ARMED_AT, ST_MAX, ST_T_IMU, \
     command_step, imu_step, take_telemetry, telemetry_step
 from .jit import njit, njit_inline
 from .path import distance, sample as sample_path
-from .plant import EPS_T, TICK_NEXT, add_noise, limit_command, perturb_quaternion, step, \
-    ticker_due, turbulent, wind_at
+from .plant import EPS_T, TICK_NEXT, add_noise, limit_command, ring_deliver, ring_push, \
+    sense_imu, sense_odometry, step, ticker_due, turbulent, wind_at
 from .rigid_body import RK4_WORK, specific_force
 from .scoring import score_truth, truth_row
 
@@ -56,7 +57,9 @@ STOP_DETECTOR = 128   # the detector node needs Python for inputs of the step (s
 T, T_BASE, N_BASE, DT, ENERGY, POWER, CAPACITY, STOP_SPEED, GROUND, STEPS, NOISY = range(11)
 GYRO_SD, ACCEL_SD, POS_SD, VEL_SD, ATT_SD, RATE_SD, ESC_SD = range(11, 18)
 WIND_VARIES = 18      # 1.0: the wind is updated after every step (turbulence, gust)
-SIM_SIZE = 19
+GYRO_LIMIT = 19       # [rad/s] the gyro's clipping level (inf: none)
+ODOM_LATENCY = 20     # [s] odometry measurement -> delivery
+SIM_SIZE = 21
 # sensor streams (rows of ``ticks``, entries of ``idx``)
 IMU, ODOM, ESC = 0, 1, 2
 GYRO_ROW, ACCEL_ROW, ODOM_ROW, ESC_ROW, WIND_ROW = 0, 1, 2, 3, 4
@@ -110,34 +113,44 @@ PEND_IMU, PEND_IMU_CODE, PEND_ESC, PEND_CMD = 1, 2, 4, 8
 
 @njit_inline
 def _sample_sensors(vp, sv, s, wind_w, eff, gyro_bias, accel_bias, ticks, gyro_rows,
-                    accel_rows, odom_rows, esc_rows, idx, zero, imu, odom, esc, sf, work):
-    """Take the samples due at ``sv[T]`` (as Simulator does); return True for new odometry."""
+                    accel_rows, odom_rows, esc_rows, idx, zero, imu, odom, esc, sf, work, ring,
+                    ring_idx, measured):
+    """Take the samples due at ``sv[T]`` (as Simulator does); return True for new odometry.
+
+    With an odometry latency a measurement goes into ``ring`` (the simulator's own) and
+    ``odom`` gets the sample that has become due (``measured``: scratch of 13).
+    """
     t = sv[T]
     noisy = sv[NOISY] != 0.0
+    limit = sv[GYRO_LIMIT]
     if ticker_due(ticks[IMU], t):
         imu[0] = t
         specific_force(vp, s, wind_w, eff, sf, work)
         if noisy:
-            add_noise(s[10:13], gyro_bias, sv[GYRO_SD], gyro_rows[idx[GYRO_ROW]], imu[1:4])
-            add_noise(sf, accel_bias, sv[ACCEL_SD], accel_rows[idx[ACCEL_ROW]], imu[4:7])
+            sense_imu(vp, s, sf, gyro_bias, accel_bias, sv[GYRO_SD], sv[ACCEL_SD],
+                      gyro_rows[idx[GYRO_ROW]], accel_rows[idx[ACCEL_ROW]], True, limit,
+                      imu[1:4], imu[4:7])
             idx[GYRO_ROW] += 1
             idx[ACCEL_ROW] += 1
         else:
-            imu[1:4] = s[10:13]
-            imu[4:7] = sf
+            sense_imu(vp, s, sf, gyro_bias, accel_bias, 0.0, 0.0, zero, zero, False, limit,
+                      imu[1:4], imu[4:7])
     new_odom = ticker_due(ticks[ODOM], t)
+    latency = sv[ODOM_LATENCY]
     if new_odom:
-        odom[0] = t
+        row = measured if latency > 0.0 else odom[1:14]
         if noisy:
-            n = odom_rows[idx[ODOM_ROW]]
+            sense_odometry(vp, s, sv[POS_SD:RATE_SD + 1], odom_rows[idx[ODOM_ROW]], True, limit,
+                           row)
             idx[ODOM_ROW] += 1
-            add_noise(s[0:3], zero, sv[POS_SD], n[0:3], odom[1:4])
-            add_noise(s[3:6], zero, sv[VEL_SD], n[3:6], odom[4:7])
-            sa = sv[ATT_SD]
-            perturb_quaternion(s[6:10], sa * n[6], sa * n[7], sa * n[8], odom[7:11])
-            add_noise(s[10:13], zero, sv[RATE_SD], n[9:12], odom[11:14])
         else:
-            odom[1:14] = s[0:13]
+            sense_odometry(vp, s, sv[POS_SD:RATE_SD + 1], zero, False, limit, row)
+        if latency > 0.0:
+            ring_push(ring, ring_idx, t, measured)
+        else:
+            odom[0] = t
+    if latency > 0.0:
+        new_odom = ring_deliver(ring, ring_idx, t, latency, odom)
     if ticker_due(ticks[ESC], t):
         esc[0] = t
         if noisy:
@@ -257,7 +270,8 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
         cmd_held, fc_command,
         n_cfg, n_state, n_diag, f_cfg, f_table, f_state, f_diag, motor, metrics, until,
         max_steps, next_event_t, bus_at, spv, logv, log_rows, log_sps, log_tilts, dv, dvp, fw,
-        iw, queue, det_st, det_ms, det_w0, path_points, path_times, path_speeds):
+        iw, queue, det_st, det_ms, det_w0, path_points, path_times, path_speeds, odom_ring,
+        odom_ring_idx):
     """Advance the closed loop (see the module docstring); return (stop bits, steps taken).
 
     Every array is updated in place: ``s`` (17) the truth state, ``sv`` the simulator
@@ -287,6 +301,7 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
     sf, sf_imu = np.empty(3), np.empty(3)
     work = np.empty(RK4_WORK)
     cmd_lim = np.empty(4)
+    measured = np.empty(13)
     zero = np.zeros(4)
     counts = np.zeros(4, dtype=np.int64)
     dt = sv[DT]
@@ -328,7 +343,10 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
         sampled = False
         new_odom = _sample_sensors(vp, sv, s, wind_w, eff, gyro_bias, accel_bias, ticks,
                                    gyro_rows, accel_rows, odom_rows, esc_rows, idx, zero, imu,
-                                   odom, esc, sf_imu, work)
+                                   odom, esc, sf_imu, work, odom_ring, odom_ring_idx,
+                                   measured)
+        if esc[0] == sv[T]:
+            measure_speeds(motor, esc[0], esc[1:5])     # the controller's ESC telemetry
         pend = 0
         if dv[DV_ON] != 0.0:
             t = sv[T]

@@ -701,7 +701,8 @@ HP_MARGIN = 2         # [m/s^2] specific_force_margin
 HP_IMPLAUSIBLE = 3    # implausible_samples
 HP_STUCK = 4          # stuck_samples (0: off)
 HP_EVIDENCE = 5       # noise_evidence
-HP_SIZE = 6
+HP_CLIP = 6           # [rad/s] the gyro's full scale, where it clips (0: never)
+HP_SIZE = 7
 # offsets in the health state ``hs`` (float64, HS_SIZE)
 HS_LAST = 0           # the previous sample: gyro (3), accel (3)
 HS_HAS_LAST = 6
@@ -709,10 +710,14 @@ HS_REPEATS = 7        # gyro, accel: samples equal to the one before (2)
 HS_CHANGING = 9       # samples in a row that changed both vectors
 HS_NOISY = 10         # 1.0: the stream has shown its noise (stuck check armed)
 HS_BAD = 11           # implausible samples in a row
-HS_WHY = 12           # the latest sample: 0 plausible, 1 gyro at its range, 2 specific force
+# the latest sample: 0 plausible, 1 gyro at its range, 2 specific force, 3 gyro clipped at
+# its full scale (not used, not implausible)
+HS_WHY = 12
 HS_CODE = 13          # the latest verdict (IMU_*_CODE)
 HS_SIZE = 14
 IMU_OK, IMU_STUCK_CODE, IMU_IMPLAUSIBLE_CODE = 0, 1, 2
+#: a gyro axis at or beyond this fraction of the full scale counts as clipped
+CLIPPED = 0.98
 
 
 @njit_inline
@@ -721,7 +726,9 @@ def health_check(hp, hs, gyro, accel):
 
     ``gyro`` [rad/s] and ``accel`` [m/s^2] (3,) (body FLU) are compared bit for bit with the
     previous sample's (stuck), against the gyro range and the specific force the rotors can
-    make (eq. (trans_motion), implausible): :class:`~quad_emergency.core.detection.ImuHealth`.
+    make (eq. (trans_motion), implausible), and against the gyro's full scale (clipped: the
+    sample is not used, but it is no sign of a bad sensor):
+    :class:`~quad_emergency.core.detection.ImuHealth`.
     """
     if hs[HS_HAS_LAST] != 0.0:
         same_g = gyro[0] == hs[HS_LAST] and gyro[1] == hs[HS_LAST + 1] \
@@ -741,15 +748,20 @@ def health_check(hp, hs, gyro, accel):
     ax, ay, az = accel[0], accel[1], accel[2]
     norm = math.sqrt(ax * ax + ay * ay + az * az)
     rng = hp[HP_GYRO_RANGE]
+    g_max = max(abs(gyro[0]), abs(gyro[1]), abs(gyro[2]))
+    clip = hp[HP_CLIP]
     why = 0.0
-    if max(gyro[0], gyro[1], gyro[2]) >= rng or -min(gyro[0], gyro[1], gyro[2]) >= rng:
+    if g_max >= rng:
         why = 1.0
+    elif clip > 0.0 and g_max >= CLIPPED * clip:
+        why = 3.0            # clipped: the rates (and a lever arm's centripetal term) unknown
     elif norm > hp[HP_ACCEL_LIMIT] or az < -hp[HP_MARGIN]:
         why = 2.0
     hs[HS_WHY] = why
-    hs[HS_BAD] = hs[HS_BAD] + 1.0 if why else 0.0
+    bad = why == 1.0 or why == 2.0
+    hs[HS_BAD] = hs[HS_BAD] + 1.0 if bad else 0.0
     code = IMU_OK
-    if why and hs[HS_BAD] >= hp[HP_IMPLAUSIBLE]:
+    if bad and hs[HS_BAD] >= hp[HP_IMPLAUSIBLE]:
         code = IMU_IMPLAUSIBLE_CODE
     elif hp[HP_STUCK] != 0.0 and hs[HS_NOISY] != 0.0 and rep + 1.0 >= hp[HP_STUCK]:
         code = IMU_STUCK_CODE
@@ -968,9 +980,11 @@ def imu_step(vp, fw, iw, queue, t, gyro, accel):
     hs = block1(fw, iw, B_HS)
     if health_check(block1(fw, iw, B_HP), hs, gyro, accel) != IMU_OK:
         return STEP_IMU_FAULT
-    if hs[HS_WHY] != 0.0:                       # one implausible sample: treated as lost
-        return 0
     ms = block1(fw, iw, B_MS)
+    if hs[HS_WHY] != 0.0:                       # implausible or clipped: treated as lost
+        if hs[HS_WHY] == 3.0 and not math.isnan(ms[MS_T]):
+            motor_advance(vp, ms, queue, t)     # a clipped stream lasts: take the commands
+        return 0
     if math.isnan(ms[MS_T]):                    # no command yet: nothing to predict
         st[ST_PREV] = np.nan
         return 0

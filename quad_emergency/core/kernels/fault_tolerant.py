@@ -19,9 +19,10 @@ import math
 import numpy as np
 
 from . import motor as _motor
-from .frames import apply, apply_t, rotmat, unit
+from .frames import apply, apply_t, cross, rotmat, unit
 from .jit import njit, njit_inline
-from .params import GRAVITY, MASS, SPEED_MAX
+from .params import GRAVITY, MASS, SENSOR, SPEED_MAX
+from .rigid_body import angular_acceleration, motor_rate
 from .rotor import hub_air_speed_sq, max_thrust, speed_for_thrust, wrench
 
 # configuration vector
@@ -43,7 +44,14 @@ ROTOR_O = 14       # opposite rotor (0-based), -1 if none
 N_STATES = 15      # LQR states (4, or 6 with the thrust lag)
 R0 = 16            # first yaw-rate node [rad/s]
 DR = 17            # node spacing [rad/s]
-SIZE = 18
+GYRO_LIMIT = 18    # |r| [rad/s] from which the gyro is taken as saturated (inf: never)
+XY_GAIN = 19       # horizontal position integral gain [1/s^3]
+XY_LIMIT = 20      # horizontal position integral limit [m/s^2]
+I_BAND = 21        # |error| [m] per axis within which the integrals run (anti-windup)
+R_BAR = 22         # yaw rate of the relaxed hover [rad/s]
+SIZE = 23
+#: a measured |r| at or above this fraction of the gyro range counts as clipped
+SATURATED = 0.98
 
 # schedule table columns
 MAX_STATES = 6
@@ -60,7 +68,10 @@ SCH_SIZE = SCH_W + 1
 Z_INTEGRAL = 0     # altitude error integral [m s]
 HOLD_ACC = 1       # 2 values: held horizontal acceleration [m/s^2; world ENU]; NaN: unset
 T_LAST = 3         # time of the last call [s]; NaN: none
-STATE_SIZE = 4
+R_HAT = 4          # yaw rate in use [rad/s] (measured, or the model's while the gyro clips)
+R_DOT = 5          # the model's r' at the last call [rad/s^2]
+XY_INTEGRAL = 6    # 2 values: horizontal position error integral [m s; world ENU]
+STATE_SIZE = 8
 
 # diagnostics
 D_R = 0            # yaw rate [rad/s]
@@ -69,10 +80,11 @@ D_U = 2            # 2 values: LQR inputs (u1, u2) [N]
 D_THRUSTS = 4      # 4 values: commanded thrusts [N]
 D_N_DES = 8        # 3 values: n_w,des [-; world ENU]
 D_TILT = 11        # angle of n_bar from world z [rad]
-DIAG_SIZE = 12
+D_R_MODEL = 12     # 1.0: r came from the yaw model (the gyro clipped)
+DIAG_SIZE = 13
 
 
-def pack_config(config, schedule):
+def pack_config(config, schedule, gyro_range=0.0):
     """Return the configuration vector ``cfg`` (:data:`SIZE`) of the law.
 
     Parameters
@@ -80,6 +92,8 @@ def pack_config(config, schedule):
     config : FaultTolerantConfig
     schedule : GainSchedule
         Supplies the failure roles, the LQR preset and the yaw-rate grid.
+    gyro_range : float
+        [rad/s] where the vehicle's gyro clips (0: it never does).
     """
     roles = schedule.roles
     cfg = np.zeros(SIZE)
@@ -100,6 +114,11 @@ def pack_config(config, schedule):
     cfg[N_STATES] = schedule.n_states
     cfg[R0] = schedule.r0
     cfg[DR] = schedule.dr
+    cfg[GYRO_LIMIT] = SATURATED * gyro_range if gyro_range > 0.0 else math.inf
+    cfg[XY_GAIN] = config.position_integral_gain
+    cfg[XY_LIMIT] = config.position_integral_limit
+    cfg[I_BAND] = config.integral_band
+    cfg[R_BAR] = schedule.r_bar
     return cfg
 
 
@@ -167,6 +186,92 @@ def split_thrust(total, diff, f_opp, c_a, c_b, c_o):
     return f_a, f_a + diff
 
 
+#: [m/s] the setpoint counts as steady on an axis while its velocity feed-forward is below this
+STEADY_SPEED = 0.05
+
+
+@njit_inline
+def integral(state, j, error, feed_forward, dt, gain, limit, band):
+    """Advance the integral ``state[j]`` of a position error [m]; return its acceleration.
+
+    Added to eq. (acc_des) as ``- gain * integral`` [m/s^2]. Anti-windup three ways: the
+    integral runs only while ``|error| <= band`` [m] (a large step or the spin-up's drift
+    does not charge it) and while the setpoint is steady on the axis (``|feed_forward|``
+    [m/s] below :data:`STEADY_SPEED`: the tracking lag of a descent along a path is no thrust
+    deficit, and an integral charged by it and frozen outside the band held the vehicle
+    2.5 m below a descending setpoint), and its acceleration is clamped to ``+-limit``
+    [m/s^2]. ``gain`` 0: off (returns 0).
+    """
+    if not gain > 0.0:
+        return 0.0
+    if abs(error) <= band and abs(feed_forward) < STEADY_SPEED:
+        lim = limit / gain
+        state[j] = min(lim, max(-lim, state[j] + error * dt))
+    return gain * state[j]
+
+
+@njit_inline
+def yaw_rate(vp, cfg, state, dt, p, q, r_measured, vx_b, vy_b, motor, f_est):
+    """Return the yaw rate [rad/s] the law uses, and 1.0 if it came from the model.
+
+    Below the gyro's range (``cfg[GYRO_LIMIT]``) it is the measurement. Beyond it the gyro
+    clips (about 35 rad/s for +-2000 deg/s, the relaxed hover spins near 95), and ``r`` is
+    carried on by eq. (rot_motion)'s yaw row: ``r' `` from the rotor moments at the
+    estimated rotor speeds (ESC telemetry fused, :mod:`.motor`), the yaw drag, the rotor
+    reaction and the gyroscopic terms (:func:`.rigid_body.angular_acceleration` of the
+    controller's vehicle; the rotor moments scaled by the thrust efficiency the altitude
+    integral has found, ``g / (g + a_I)``: a rotor 5 % weak makes 5 % less yaw moment, and
+    the model would spin 10 % faster than the vehicle), integrated over the call interval
+    ``dt`` [s] from the last unclipped reading (from the relaxed hover's ``r_bar`` if the
+    law starts with the gyro clipped). ``f_est`` (10,) gets the rotors' wrench at the
+    returned rate.
+    """
+    model = 0.0
+    r_prev = state[R_HAT]
+    if abs(r_measured) < cfg[GYRO_LIMIT]:
+        r = r_measured
+    else:
+        model = 1.0
+        if r_prev != r_prev:
+            r_prev = cfg[R_BAR]         # clipped from the start: the spin it settles into
+            state[R_DOT] = 0.0
+        r = r_prev + dt * state[R_DOT]
+        if r * r_measured < 0.0 or abs(r) < abs(r_measured):
+            r = r_measured              # a clipped gyro still bounds |r| from below
+    speeds = motor[_motor.SPEEDS:_motor.SPEEDS + 4]
+    wrench(vp, speeds, r, vx_b, vy_b, np.ones(4), f_est)
+    rates = np.empty(4)
+    for i in range(4):
+        rates[i] = motor_rate(vp, speeds[i], motor[_motor.COMMAND + i])
+    # the rotors make eta times the model's thrust and moments, eta = g / (g + a_I) from the
+    # altitude integral's share a_I of the demand (in steady flight it holds the deficit)
+    a_i = -cfg[Z_GAIN] * state[Z_INTEGRAL] if cfg[Z_GAIN] > 0.0 else 0.0
+    eta = vp[GRAVITY] / max(vp[GRAVITY] + a_i, 0.5 * vp[GRAVITY])
+    torque = np.empty(3)
+    for j in range(3):
+        torque[j] = eta * f_est[3 + j]
+    acc = np.empty(3)
+    angular_acceleration(vp, p, q, r, speeds, rates, torque, acc)
+    state[R_HAT] = r
+    state[R_DOT] = acc[2]
+    return r, model
+
+
+@njit_inline
+def at_centre_of_mass(vp, rot, pos_w, vel_w, p, q, r, pos_cm, vel_cm):
+    """Move odometry from the sensor point to the centre of mass (the vehicle file's arm).
+
+    ``pos - R d`` and ``vel - R (w x d)`` with ``d = vp[SENSOR]`` [m; body FLU] and the body
+    rates in use (the modelled ``r`` where the gyro clips) [m, m/s; world ENU].
+    """
+    dx, dy, dz = vp[SENSOR], vp[SENSOR + 1], vp[SENSOR + 2]
+    ox, oy, oz = apply(rot, dx, dy, dz)
+    wx, wy, wz = cross(p, q, r, dx, dy, dz)
+    vx, vy, vz = apply(rot, wx, wy, wz)
+    pos_cm[0], pos_cm[1], pos_cm[2] = pos_w[0] - ox, pos_w[1] - oy, pos_w[2] - oz
+    vel_cm[0], vel_cm[1], vel_cm[2] = vel_w[0] - vx, vel_w[1] - vy, vel_w[2] - vz
+
+
 @njit
 def update(vp, cfg, table, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, setpoint_w,
            velocity_w, cmd, diag):
@@ -201,7 +306,13 @@ def update(vp, cfg, table, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, se
     state[T_LAST] = t
     _motor.advance(vp, motor, t)
     rot = rotmat(quat_wxyz)
-    p, q, r = omega_b[0], omega_b[1], omega_b[2]
+    p, q = omega_b[0], omega_b[1]
+    vx_s, vy_s, _ = apply_t(rot, vel_w[0], vel_w[1], vel_w[2])      # at the sensor
+    f_est = np.empty(10)
+    r, modelled = yaw_rate(vp, cfg, state, dt, p, q, omega_b[2], vx_s, vy_s, motor, f_est)
+    pos_cm, vel_cm = np.empty(3), np.empty(3)
+    at_centre_of_mass(vp, rot, pos_w, vel_w, p, q, r, pos_cm, vel_cm)
+    pos_w, vel_w = pos_cm, vel_cm
     vx_b, vy_b, _ = apply_t(rot, vel_w[0], vel_w[1], vel_w[2])
     sp = np.empty(SCH_SIZE)
     lookup(table, cfg[R0], cfg[DR], r, sp)
@@ -216,11 +327,13 @@ def update(vp, cfg, table, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, se
     acc_y = c_v * (vel_w[1] - velocity_w[1]) - c_p * (pos_w[1] - setpoint_w[1])
     err_z = pos_w[2] - setpoint_w[2]
     acc_z = c_v * (vel_w[2] - velocity_w[2]) - c_p * err_z
-    k_z = cfg[Z_GAIN]
-    if k_z > 0.0:
-        lim = cfg[Z_LIMIT] / k_z
-        state[Z_INTEGRAL] = min(lim, max(-lim, state[Z_INTEGRAL] + err_z * dt))
-        acc_z -= k_z * state[Z_INTEGRAL]
+    band = cfg[I_BAND]
+    acc_z -= integral(state, Z_INTEGRAL, err_z, velocity_w[2], dt, cfg[Z_GAIN], cfg[Z_LIMIT],
+                      band)
+    acc_x -= integral(state, XY_INTEGRAL, pos_w[0] - setpoint_w[0], velocity_w[0], dt,
+                      cfg[XY_GAIN], cfg[XY_LIMIT], band)
+    acc_y -= integral(state, XY_INTEGRAL + 1, pos_w[1] - setpoint_w[1], velocity_w[1], dt,
+                      cfg[XY_GAIN], cfg[XY_LIMIT], band)
     a_xy = cfg[ACC_XY] + weight * (cfg[ACC_XY_SPIN] - cfg[ACC_XY])
     h = math.hypot(acc_x, acc_y)
     if h > a_xy:
@@ -251,7 +364,6 @@ def update(vp, cfg, table, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, se
     x[2] = n_b[0] - sp[SCH_ZETA + 2]
     x[3] = n_b[1] - sp[SCH_ZETA + 3]
     if cfg[LAG] != 0.0:
-        f_est = np.empty(10)
         wrench(vp, motor[_motor.SPEEDS:_motor.SPEEDS + 4], r, vx_b, vy_b, np.ones(4), f_est)
         x[4] = f_est[6 + b] - f_est[6 + a] - sp[SCH_DIFF]
         x[5] = (f_est[6 + o] - sp[SCH_OPP]) if o >= 0 else 0.0
@@ -300,3 +412,4 @@ def update(vp, cfg, table, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, se
     diag[D_N_DES + 1] = n_des_y
     diag[D_N_DES + 2] = n_des_z
     diag[D_TILT] = math.acos(max(-1.0, min(1.0, n_act_z)))
+    diag[D_R_MODEL] = modelled

@@ -1,8 +1,11 @@
-"""Open-loop rotor-speed estimate of the controllers (first-order motor lag), compiled.
+"""Rotor-speed estimate of the controllers (first-order motor lag + ESC telemetry), compiled.
 
 The estimate lives in a float64 vector ``motor`` (:data:`SIZE`) with named offsets: the
-estimated signed speeds [rad/s] at ``SPEEDS``, the held command [rad/s] at ``COMMAND`` and the
-time of the estimate [s] at ``TIME`` (NaN before the first call). The Python front-end is
+estimated signed speeds [rad/s] at ``SPEEDS``, the held command [rad/s] at ``COMMAND``, the
+time of the estimate [s] at ``TIME`` (NaN before the first call), the newest ESC telemetry
+(``MEASURED`` speeds at ``MEASURED_T``; NaN: none), the stamp of the last sample fused
+(``FUSED_T``), the fusion gain ``GAIN`` (0: open loop) and per rotor ``TRUSTED`` (1.0: its
+telemetry is fused; a failed rotor's is not). The Python front-end is
 :class:`quad_emergency.core.control.allocation.MotorEstimate`.
 """
 
@@ -14,7 +17,12 @@ from .params import ACC_MAX, T_MOTOR
 SPEEDS = 0       # 4 values: estimated rotor speeds [rad/s]
 COMMAND = 4      # 4 values: held command [rad/s]
 TIME = 8         # [s] time of SPEEDS; NaN: not started
-SIZE = 9
+MEASURED = 9     # 4 values: the newest ESC telemetry [rad/s]
+MEASURED_T = 13  # [s] its stamp; NaN: none
+FUSED_T = 14     # [s] stamp of the last telemetry fused; NaN: none
+GAIN = 15        # [-] weight of a telemetry sample in the estimate, in [0, 1]
+TRUSTED = 16     # 4 values: 1.0 fuse this rotor's telemetry, 0.0 do not
+SIZE = 20
 
 #: [rad/s] a rotor commanded to 0 counts as stopped below this speed.
 STOP_SPEED = 5.0
@@ -53,6 +61,40 @@ def advance(vp, motor, t):
                 w = 0.0
             motor[SPEEDS + i] = w
         motor[TIME] = t
+    fuse(vp, motor)
+
+
+@njit_inline
+def fuse(vp, motor):
+    """Blend the newest unfused ESC telemetry into the estimate (at its time ``TIME``).
+
+    The measured speeds are carried from their stamp to ``TIME`` by the motor lag under the
+    held command, then ``w <- w + GAIN (w_measured - w)`` for each trusted rotor: a constant
+    gain observer that keeps the lag model between samples and removes its drift (a motor
+    slower or faster than the vehicle file's).
+    """
+    tm = motor[MEASURED_T]
+    gain = motor[GAIN]
+    if not (gain > 0.0) or tm != tm or tm <= motor[FUSED_T]:
+        return
+    age = motor[TIME] - tm
+    decay = math.exp(-age / vp[T_MOTOR]) if age > 0.0 else 1.0
+    for i in range(4):
+        if motor[TRUSTED + i] != 0.0:
+            c = motor[COMMAND + i]
+            w = c + (motor[MEASURED + i] - c) * decay
+            motor[SPEEDS + i] += gain * (w - motor[SPEEDS + i])
+    motor[FUSED_T] = tm
+
+
+@njit_inline
+def measure(motor, t, speeds):
+    """Record ESC telemetry ``speeds`` (4,) [rad/s] stamped ``t`` [s] (fused at the next call)."""
+    if t != t or t <= motor[MEASURED_T]:
+        return
+    for i in range(4):
+        motor[MEASURED + i] = speeds[i]
+    motor[MEASURED_T] = t
 
 
 @njit_inline

@@ -30,7 +30,8 @@ ROTOR = 33       # first per-rotor block
 # per-rotor block
 SPIN, POS_X, POS_Y, AXIS_X, AXIS_Y, AXIS_Z, IPA_X, IPA_Y, IPA_Z = range(9)
 ROTOR_STRIDE = 9
-SIZE = ROTOR + 4 * ROTOR_STRIDE
+SENSOR = ROTOR + 4 * ROTOR_STRIDE   # 3 values: sensor lever arm about the CoM [m; body FLU]
+SIZE = SENSOR + 3
 
 
 @njit_inline
@@ -86,6 +87,7 @@ def _pack(vehicle):
         vp[b + POS_X], vp[b + POS_Y] = pos[i, 0], pos[i, 1]
         vp[b + AXIS_X:b + AXIS_Z + 1] = axes[i]
         vp[b + IPA_X:b + IPA_Z + 1] = ip * axes[i]
+    vp[SENSOR:SENSOR + 3] = vehicle.sensor_pos_b
     return vp
 
 

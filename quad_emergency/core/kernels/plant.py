@@ -7,8 +7,9 @@ random streams and their order are the simulator's, not numba's.
 
 import math
 
+from .frames import apply, cross, rotmat
 from .jit import njit_inline
-from .params import SPEED_MAX, SPIN, rotor_block
+from .params import SENSOR, SPEED_MAX, SPIN, rotor_block
 from .rigid_body import rk4
 
 
@@ -58,6 +59,104 @@ def perturb_quaternion(q, dx, dy, dz, out):
     z = qz + qw * hz + qx * hy - qy * hx
     n = math.sqrt(w * w + x * x + y * y + z * z)
     out[0], out[1], out[2], out[3] = w / n, x / n, y / n, z / n
+
+
+@njit_inline
+def saturate(values, limit, out):
+    """Clip each of ``values`` to ``[-limit, limit]`` into ``out`` (a gyro's range)."""
+    for j in range(values.shape[0]):
+        out[j] = min(max(values[j], -limit), limit)
+
+
+@njit_inline
+def sense_imu(vp, s, sf_cm, gyro_bias, accel_bias, gyro_sd, accel_sd, gyro_noise, accel_noise,
+              noisy, gyro_range, gyro, accel):
+    """Fill ``gyro`` and ``accel`` (3,) with an IMU sample at the sensor point [body FLU].
+
+    The gyro reads the body rates (the same at every point of a rigid body) plus bias and
+    noise, clipped to ``+-gyro_range`` [rad/s] per axis. The accelerometer reads the specific
+    force at the centre of mass ``sf_cm`` plus the centripetal term ``w x (w x d)`` of the
+    lever arm ``d`` (``vp[SENSOR]``) plus bias and noise [m/s^2] (the angular-acceleration
+    term ``w' x d`` is left out: below 0.5 m/s^2 per cm during the spin-up).
+    """
+    p, q, r = s[10], s[11], s[12]
+    dx, dy, dz = vp[SENSOR], vp[SENSOR + 1], vp[SENSOR + 2]
+    vx, vy, vz = cross(p, q, r, dx, dy, dz)
+    cx, cy, cz = cross(p, q, r, vx, vy, vz)
+    if noisy:
+        for j in range(3):
+            gyro[j] = s[10 + j] + gyro_bias[j] + gyro_sd * gyro_noise[j]
+        accel[0] = sf_cm[0] + cx + accel_bias[0] + accel_sd * accel_noise[0]
+        accel[1] = sf_cm[1] + cy + accel_bias[1] + accel_sd * accel_noise[1]
+        accel[2] = sf_cm[2] + cz + accel_bias[2] + accel_sd * accel_noise[2]
+    else:
+        for j in range(3):
+            gyro[j] = s[10 + j]
+        accel[0], accel[1], accel[2] = sf_cm[0] + cx, sf_cm[1] + cy, sf_cm[2] + cz
+    saturate(gyro, gyro_range, gyro)
+
+
+@njit_inline
+def sense_odometry(vp, s, sd, noise, noisy, gyro_range, out):
+    """Fill ``out`` (13,) with an odometry sample: pos, vel [world ENU], quat, body rates.
+
+    The state estimate at the sensor point (``d = vp[SENSOR]``): ``pos + R d`` and
+    ``vel + R (w x d)``, plus white noise of the standard deviations ``sd`` (position,
+    velocity, attitude, rate); the attitude is perturbed by a small body rotation; the rates
+    are a filtered gyro: noisy and clipped to ``+-gyro_range`` [rad/s] like the gyro.
+    """
+    rot = rotmat(s[6:10])
+    dx, dy, dz = vp[SENSOR], vp[SENSOR + 1], vp[SENSOR + 2]
+    ox, oy, oz = apply(rot, dx, dy, dz)
+    wx, wy, wz = cross(s[10], s[11], s[12], dx, dy, dz)
+    vx, vy, vz = apply(rot, wx, wy, wz)
+    out[0], out[1], out[2] = s[0] + ox, s[1] + oy, s[2] + oz
+    out[3], out[4], out[5] = s[3] + vx, s[4] + vy, s[5] + vz
+    if noisy:
+        for i in range(3):
+            out[i] += sd[0] * noise[i]
+            out[3 + i] += sd[1] * noise[3 + i]
+            out[10 + i] = s[10 + i] + sd[3] * noise[9 + i]
+        sa = sd[2]
+        perturb_quaternion(s[6:10], sa * noise[6], sa * noise[7], sa * noise[8], out[6:10])
+    else:
+        for i in range(7):
+            out[6 + i] = s[6 + i]
+    saturate(out[10:13], gyro_range, out[10:13])
+
+
+# -- odometry latency: a ring of measured samples (stamp + 13 values) ------------------------
+RING_HEAD, RING_COUNT = 0, 1                  # ``ring_idx``: int64 array (2,)
+
+
+@njit_inline
+def ring_push(ring, ring_idx, t, row):
+    """Append the sample ``row`` (13,) measured at ``t`` [s] to the ring (full: drop oldest)."""
+    n = ring.shape[0]
+    if ring_idx[RING_COUNT] == n:
+        ring_idx[RING_HEAD] = (ring_idx[RING_HEAD] + 1) % n
+        ring_idx[RING_COUNT] -= 1
+    k = (ring_idx[RING_HEAD] + ring_idx[RING_COUNT]) % n
+    ring[k, 0] = t
+    ring[k, 1:14] = row
+    ring_idx[RING_COUNT] += 1
+
+
+@njit_inline
+def ring_deliver(ring, ring_idx, t, latency, out):
+    """Copy into ``out`` (14,) the newest sample measured ``latency`` [s] before ``t`` or
+    earlier, dropping it and the older ones from the ring; return True if one was due."""
+    due = False
+    n = ring.shape[0]
+    while ring_idx[RING_COUNT] > 0:
+        k = ring_idx[RING_HEAD]
+        if ring[k, 0] + latency > t + EPS_T:
+            break
+        out[:] = ring[k]
+        ring_idx[RING_HEAD] = (k + 1) % n
+        ring_idx[RING_COUNT] -= 1
+        due = True
+    return due
 
 
 # -- sample instants -------------------------------------------------------------------------
