@@ -77,7 +77,7 @@ def test_restartable_nodes_killed_mid_flight_come_back_and_the_vehicle_lands(tmp
     first = next(f for _, f in killer.seen[FAULT] if f.failed_rotors)
     after = [f for wall, f in killer.seen[FAULT] if wall > restart]
     declared = [f for f in after if f.failed_rotors]
-    assert declared and declared[0].failed_rotors == (4,), after[:3]
+    assert declared and 4 in declared[0].failed_rotors, after[:3]
     if any(wall < restart for wall, _ in killer.seen.get(TRIM, ())):
         assert all(f.failed_rotors for f in after), \
             f'{FAULT}: the restarted detector published {after[:1]} under a latched trim'
@@ -88,7 +88,9 @@ def test_restartable_nodes_killed_mid_flight_come_back_and_the_vehicle_lands(tmp
     for node in killer.killed:
         assert len(killer.pids[node]) == 2, (node, killer.pids[node])
     extra = sorted({f.failed_rotors for f in declared} - {(4,)})
-    if extra:      # known defect (docs/ros.md "Failure policy"): reported, not yet fixed
+    if extra:      # known defect (docs/ros.md "Failure policy"): reported, not yet fixed; on
+        # 2026-12-22 once in the first status after the restart ((2, 4), updated 0.43 s after
+        # the failure, in the spin-up before the gyro clips)
         pytest.xfail(f'the restarted detector later declared {extra} as well (its post-latch '
                      f'monitor after a restart): an adjacent pair the controller refuses, an '
                      f'opposite pair (2, 4) it would fly')

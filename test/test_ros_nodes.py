@@ -535,6 +535,7 @@ def test_simulator_lockstep_hovers_and_waits_for_commands():
             probe.subscribe(name)
         probe.subscribe(topics.ODOM, callback=controller)
         second.subscribe(topics.ODOM)                 # the guidance's odometry subscription
+        second.subscribe(topics.ROTOR_SPEEDS)         # the controller's ESC telemetry
         probe.wait_for_subscribers(topics.ROTOR_COMMAND, timeout=START_TIMEOUT)
 
         expect(probe, topics.ODOM, lambda s: s.t >= 0.5, timeout=30.0,
