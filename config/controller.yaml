@@ -35,6 +35,8 @@ fault_tolerant:                    # after a failure: reduced-attitude LQR (pape
   position_integral_gain: 0.0      # 1/s^3, the same on x and y (off: nothing needs it yet)
   position_integral_limit: 1.0     # m/s^2
   integral_band: 1.0               # m, an integral runs only while |error| on its axis <= this
+  odometry_latency: 0.0            # s, the odometry's age the law predicts over (set it to the
+                                   # estimator's latency; 0: use the sample as it is)
   max_tilt: 0.6                    # rad, thrust is not raised for tilts beyond this
   second_input: true               # opposite rotor as a positive-only input during spin-up
   second_input_weight: 1.0         # 1/N^2, R of u2 while |r| <= fade_start

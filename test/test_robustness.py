@@ -266,3 +266,14 @@ def test_the_controller_node_takes_the_esc_telemetry(engine):
     state = fc.motor.state
     assert state[_motor.MEASURED_T] == pytest.approx(2.3, abs=1.5e-3)
     assert state[_motor.FUSED_T] >= 2.3 - 2.5e-3
+
+
+def test_the_law_predicts_over_a_known_odometry_latency():
+    """10 ms old odometry at 95 rad/s is 54 deg behind in yaw: the hover is lost (a crash).
+    Predicting over 5 ms of it (the controller's odometry_latency) holds the hover."""
+    plant = rb.Mismatch('latency 10 ms', odometry_latency=0.01)
+    good = rb.fly(plant, 4, 'hover', rb.Flights(controller_config=_without(
+        odometry_latency=0.005)))
+    assert good.ok, good
+    bad = rb.fly(plant, 4, 'hover', rb.Flights())
+    assert bad.loss > 5.0, bad

@@ -79,6 +79,7 @@ class FaultTolerantConfig:
     position_integral_gain: float = 0.0           # [1/s^3] the same on x and y
     position_integral_limit: float = 1.0          # [m/s^2]
     integral_band: float = 1.0                    # [m] |error| within which integrals run
+    odometry_latency: float = 0.0                 # [s] the law predicts the state over it
     max_tilt: float = 0.6                         # [rad] tilt beyond which thrust is not raised
     hold_attitude_in_spin_up: bool = True         # keep the take-over thrust direction
     second_input: bool = True                     # use the opposite rotor during spin-up
@@ -123,7 +124,8 @@ _FT_POSITIVE = ('damping', 'natural_frequency', 'max_horizontal_acceleration',
                 'max_vertical_acceleration', 'max_tilt', 'second_input_weight', 'fade_end')
 _FT_NONNEGATIVE = ('rho', 'spin_up_horizontal_acceleration', 'altitude_integral_gain',
                    'altitude_integral_limit', 'position_integral_gain',
-                   'position_integral_limit', 'integral_band', 'fade_start', 'min_thrust')
+                   'position_integral_limit', 'integral_band', 'odometry_latency',
+                   'fade_start', 'min_thrust')
 
 
 def _bool(f, key, default):

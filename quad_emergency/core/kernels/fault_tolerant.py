@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from . import motor as _motor
-from .frames import apply, apply_t, cross, rotmat, unit
+from .frames import apply, apply_t, cross, quat_multiply, rotmat, unit
 from .jit import njit, njit_inline
 from .params import GRAVITY, MASS, SENSOR, SPEED_MAX
 from .rigid_body import angular_acceleration, motor_rate
@@ -49,7 +49,8 @@ XY_GAIN = 19       # horizontal position integral gain [1/s^3]
 XY_LIMIT = 20      # horizontal position integral limit [m/s^2]
 I_BAND = 21        # |error| [m] per axis within which the integrals run (anti-windup)
 R_BAR = 22         # yaw rate of the relaxed hover [rad/s]
-SIZE = 23
+LATENCY = 23       # [s] odometry latency the law predicts the state over (0: none)
+SIZE = 24
 #: a measured |r| at or above this fraction of the gyro range counts as clipped
 SATURATED = 0.98
 
@@ -119,6 +120,7 @@ def pack_config(config, schedule, gyro_range=0.0):
     cfg[XY_LIMIT] = config.position_integral_limit
     cfg[I_BAND] = config.integral_band
     cfg[R_BAR] = schedule.r_bar
+    cfg[LATENCY] = config.odometry_latency
     return cfg
 
 
@@ -272,6 +274,25 @@ def at_centre_of_mass(vp, rot, pos_w, vel_w, p, q, r, pos_cm, vel_cm):
     vel_cm[0], vel_cm[1], vel_cm[2] = vel_w[0] - vx, vel_w[1] - vy, vel_w[2] - vz
 
 
+@njit_inline
+def predict(quat_wxyz, p, q, r, latency, pos_w, vel_w):
+    """Carry an odometry sample ``latency`` [s] forward; return the attitude's ``^I R_B``.
+
+    ``pos_w += vel_w latency`` in place [m; world ENU], and the attitude turned by the body
+    rates in use (the modelled ``r`` where the gyro clips) held over the latency:
+    ``q (x) exp(w latency / 2)``. At 95 rad/s a 5 ms old attitude is 27 deg behind in yaw;
+    without this the reduced attitude ``n_B`` is read in a body frame that has turned on.
+    """
+    for i in range(3):
+        pos_w[i] += vel_w[i] * latency
+    w = math.sqrt(p * p + q * q + r * r)
+    if w == 0.0:
+        return rotmat(quat_wxyz)
+    half = 0.5 * w * latency
+    s = math.sin(half) / w
+    return rotmat(quat_multiply(quat_wxyz, (math.cos(half), s * p, s * q, s * r)))
+
+
 @njit
 def update(vp, cfg, table, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, setpoint_w,
            velocity_w, cmd, diag):
@@ -313,6 +334,8 @@ def update(vp, cfg, table, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, se
     pos_cm, vel_cm = np.empty(3), np.empty(3)
     at_centre_of_mass(vp, rot, pos_w, vel_w, p, q, r, pos_cm, vel_cm)
     pos_w, vel_w = pos_cm, vel_cm
+    if cfg[LATENCY] > 0.0:
+        rot = predict(quat_wxyz, p, q, r, cfg[LATENCY], pos_w, vel_w)
     vx_b, vy_b, _ = apply_t(rot, vel_w[0], vel_w[1], vel_w[2])
     sp = np.empty(SCH_SIZE)
     lookup(table, cfg[R0], cfg[DR], r, sp)
