@@ -25,7 +25,6 @@ import math
 import numpy as np
 
 from .graph import Component
-from .kernels import motor as _motor_kernels
 from .signals import (ERROR, OK, ComponentStatus, FaultStatus, InvalidSample, LandingSpotSample,
                       PathSample, RotorSpeeds, Setpoint, TouchdownSample, TrimStatus)
 from .topics import (BATTERY, CONTROLLER, DETECTOR, FAULT, GUIDANCE, GVD, IMU, LANDING_SPOT,
@@ -282,15 +281,6 @@ class OracleDetectorComponent(Component):
 
 
 # -- control -------------------------------------------------------------------------------------
-def esc_wanted(stamp, next_tick, control_period):
-    """Return True if ESC telemetry stamped ``stamp`` [s] is fused before the next tick.
-
-    :meth:`ControllerComponent.wants`, also compiled into the closed loop
-    (:func:`.kernels.motor.wanted`).
-    """
-    return _motor_kernels.wanted(stamp, next_tick, control_period)
-
-
 class ControllerComponent(Component):
     """Odometry, setpoint and fault in; rotor commands and the relaxed-hover trim out.
 
@@ -317,7 +307,6 @@ class ControllerComponent(Component):
     name = CONTROLLER
     inputs = (ODOM, SETPOINT, FAULT, ROTOR_SPEEDS)
     outputs = (ROTOR_COMMAND, TRIM)
-    filtered_inputs = (ROTOR_SPEEDS,)      # see wants(): the telemetry of a control tick
 
     def __init__(self, controller, vehicle, trim_rho=None):
         self.controller = controller
@@ -335,16 +324,6 @@ class ControllerComponent(Component):
         self.trim = None
         self.last_command = None           # the RotorSpeeds of the last tick
         self.refused = []                  # (t, rotors, why) of declarations without a law
-
-    def wants(self, topic_name, stamp):
-        """Return False for ESC telemetry stamped ``stamp`` [s] no control tick will use.
-
-        The rotor-speed estimate fuses the newest sample at each law call, so only the
-        telemetry of the last half control period before the next tick matters: at 1 kHz
-        telemetry and 500 Hz control, one sample in two. The compiled loop takes the same
-        samples (``kernels.closed_loop``).
-        """
-        return esc_wanted(stamp, self.next_tick, self._control_period)
 
     def handle(self, topic_name, sample, t):
         """Store setpoints; run the law on due odometry; switch laws on a declaration."""

@@ -33,7 +33,7 @@ import numpy as np
 
 from . import fault_tolerant as _ft
 from . import nominal as _nominal
-from .motor import measure as measure_speeds, wanted as esc_wanted
+from .motor import measure as measure_speeds
 from .detection import CMD_OUT_OF_ORDER, QUEUE_FULL, ST_ARMED_AT, ST_MAX, ST_T_IMU, \
     command_step, imu_step, take_telemetry, telemetry_step
 from .jit import njit, njit_inline
@@ -345,7 +345,7 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
                                    gyro_rows, accel_rows, odom_rows, esc_rows, idx, zero, imu,
                                    odom, esc, sf_imu, work, odom_ring, odom_ring_idx,
                                    measured)
-        if esc[0] == sv[T] and esc_wanted(esc[0], cv[NEXT_TICK], cv[CONTROL_PERIOD]):
+        if esc[0] == sv[T]:
             measure_speeds(motor, esc[0], esc[1:5])     # the controller's ESC telemetry
         pend = 0
         if dv[DV_ON] != 0.0:

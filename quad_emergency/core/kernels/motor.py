@@ -102,16 +102,3 @@ def set_command(motor, cmd):
     """Record the rotor-speed command ``cmd`` (4,) [rad/s], held until the next call."""
     for i in range(4):
         motor[COMMAND + i] = cmd[i]
-
-
-@njit_inline
-def wanted(stamp, next_tick, control_period):
-    """Return True if telemetry stamped ``stamp`` [s] can be the newest at the next law call.
-
-    The call at ``next_tick`` [s] fuses the newest sample only; one older than half a control
-    period [s] before it is always replaced by a newer one when the telemetry is at least
-    as fast as the control (1 kHz against 500 Hz shipped), so a node may pass it over
-    unread. Slower telemetry off the tick grid loses a sample now and then (the estimate
-    runs on the motor model until the next one).
-    """
-    return stamp > next_tick - 0.5 * control_period + 1e-9
