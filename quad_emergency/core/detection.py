@@ -71,6 +71,7 @@ from .kernels import detection as _k
 from .kernels.params import pack_vehicle
 from .fileio import ConfigError, Fields, load_yaml_mapping, replace_from_mapping
 from .signals import FaultStatus
+from .sim import GYRO_RANGE_2000DPS
 
 SINGLE_HYPOTHESES = ((1,), (2,), (3,), (4,))
 PAIR_HYPOTHESES = ((1, 3), (2, 4))
@@ -127,7 +128,7 @@ class DetectionConfig:
     stuck_samples: int = 4                          # [samples] identical vectors -> stuck
     noise_evidence: int = 32                        # [samples] changing before stuck arms
     gyro_range: float = 139.6                       # [rad/s] beyond: implausible (8000 deg/s)
-    gyro_clip: float = 34.90658503988659            # [rad/s] full scale: clipped (2000 deg/s)
+    gyro_clip: float = GYRO_RANGE_2000DPS           # [rad/s] full scale: clipped (2000 deg/s)
     specific_force_margin: float = 15.0             # [m/s^2] beyond full thrust / mass
     implausible_samples: int = 2                    # [samples] in a row -> implausible
     gap_angular_model_error: tuple = (3.0, 3.0, 5.0)   # [rad/s^2]

@@ -5,15 +5,11 @@ fails at start-up with :class:`ControllerConfigError` naming the file, key and v
 """
 
 from dataclasses import dataclass, field, replace
-import math
 import os
 
 from ..fileio import ConfigError, Fields, load_yaml_mapping
+from ..sim import GYRO_RANGE_2000DPS
 from ..vehicle import _find_data_file
-
-
-#: [rad/s] +-2000 deg/s, the gyro full scale the shipped controller assumes
-GYRO_RANGE_2000DPS = math.radians(2000.0)
 
 
 class ControllerConfigError(ConfigError):
