@@ -36,9 +36,11 @@ def controller_config():
 class Feed:
     """Pass samples to a detector, optionally dropping, corrupting or blocking some."""
 
-    def __init__(self, detector, drop=None, corrupt=None, esc=True, esc_override=None):
+    def __init__(self, detector, drop=None, corrupt=None, esc=True, esc_override=None,
+                 clip=None):
         self.detector = detector
         self.drop = drop                  # (t0, t1): no IMU samples in [t0, t1)
+        self.clip = clip                  # (t0, t1): gyro z at the detector's full scale
         self.corrupt = corrupt            # every n-th sample: a NaN copy and an old duplicate
         self.esc = esc
         self.esc_override = esc_override  # function(RotorSpeeds) -> RotorSpeeds
@@ -49,6 +51,10 @@ class Feed:
         """Feed one IMU sample (with the configured faults)."""
         if self.drop and self.drop[0] <= sample.t < self.drop[1]:
             return False
+        if self.clip and self.clip[0] <= sample.t < self.clip[1]:
+            gyro = sample.gyro_b.copy()
+            gyro[2] = self.detector.config.gyro_clip
+            sample = ImuSample(sample.t, gyro, sample.accel_b)
         self.count += 1
         if self.corrupt and self.count % self.corrupt == 0:
             bad = ImuSample(sample.t, np.array([np.nan, 0.0, 0.0]), sample.accel_b)
@@ -268,6 +274,21 @@ def test_imu_dropout_of_50_ms_is_not_a_rotor_failure(vehicle, controller_config)
     assert det.decision is None
     assert det.gaps == 1
     assert det.armed
+
+
+def test_a_clipped_span_is_not_a_dropout(vehicle, controller_config):
+    """Clipped samples arrived: 'gyro clipped', counted apart from dropouts; a dropout inside
+    a clipped span is still a dropout."""
+    with pytest.warns(DetectorInputWarning, match='gyro clipped') as caught:
+        det, _ = fly(vehicle, controller_config, duration=1.2,
+                     feed=lambda d: Feed(d, clip=(0.5, 0.55)))
+    assert not [w for w in caught if 'dropout' in str(w.message)]
+    assert (det.gaps, det.clipped_spans) == (0, 1)
+    assert det.decision is None and det.armed
+    with pytest.warns(DetectorInputWarning, match='dropout.*clipped'):
+        det, _ = fly(vehicle, controller_config, duration=1.2,
+                     feed=lambda d: Feed(d, clip=(0.5, 0.55), drop=(0.52, 0.55)))
+    assert (det.gaps, det.clipped_spans) == (1, 0)
 
 
 @pytest.mark.parametrize('failure_time, limit', [(0.8, LATENCY_GOAL), (0.52, 0.2)])
@@ -619,6 +640,7 @@ def test_a_clipped_gyro_pauses_the_monitor_without_a_declaration(vehicle, contro
     # the commands are still taken by the motor model: skipping them let its queue grow
     # without end, and the compiled loop fell from 500x to 4x real time in 30 s
     assert det._motor.queue.shape[0] <= 16
+    assert det.clipped_spans == 0 and det.gaps == 0   # still clipping: no span ended yet
 
 
 def fly_path(start_w, seed, duration, esc=True):

@@ -179,3 +179,6 @@ def test_whole_mission_lands_on_the_spot(vehicle):
     assert s['mission']['min_obstacle_clearance'] > 5.0
     assert s['mission']['altitude_loss_before_planning'] < 0.5
     assert s['peak_tilt'] < 30.0
+    # the relaxed hover spins beyond the +-2000 deg/s gyro: clipped spans, not dropouts
+    det = next(c.detector for c in result.bus.components if hasattr(c, 'detector'))
+    assert det.gaps == 0 and det.clipped_spans >= 1

@@ -1095,6 +1095,7 @@ class RotorFailureDetector:
         self.imu_fault = ''            # FaultStatus.imu_fault: '' or IMU_STUCK/IMU_IMPLAUSIBLE
         self.imu_fault_reason = ''     # why, in words ('' while trusted)
         self.imu_faults = 0            # episodes of an untrusted IMU stream
+        self.clipped_spans = 0         # restarts after clipped gyro samples (not dropouts)
         self.envelope_refusals = 0     # decisions refused: estimated airspeed > airspeed_limit
         self.airspeed_estimate = None  # [m/s] at the last decision attempt (drag residual)
         self.history = []              # with record=True: (t, g per set, g_noise per set)
@@ -1415,11 +1416,7 @@ class RotorFailureDetector:
             return True
         if code & _k.STEP_DROPOUT:
             prev_t = self._prev
-            self.gaps += 1
-            warnings.warn(DetectorInputWarning(
-                f'IMU dropout: {t - prev_t:.4f} s without samples before t = {t:.4f} s; '
-                f'residual windows restarted, tests re-arm after {self.config.warmup} s'),
-                stacklevel=3)
+            self._gap_warning(t, prev_t)
             self._gap = self._gap_reference(prev_t)
             hs = self._ws['hs']
             code = _k.imu_resume(self._vp, self._fw, self._iw, t, hs[_k.HS_LAST:_k.HS_LAST + 3],
@@ -1433,6 +1430,34 @@ class RotorFailureDetector:
         return True
 
     # -- internals ----------------------------------------------------------------------------
+    def _gap_warning(self, t, prev_t):
+        """Count and explain the samples missing from the windows between ``prev_t`` and ``t``.
+
+        Samples that arrived clipped (:class:`ImuHealth`) are received, not lost: a span of
+        them is a clipped span (``clipped_spans``), a dropout (``gaps``) only if samples are
+        also missing beyond ``max_gap``. A clipped span after a declaration is expected (the
+        relaxed hover spins beyond +-2000 deg/s, and the gyro comes back in range as the
+        vehicle spins down at touchdown): counted, not warned about.
+        """
+        st = self._st
+        clips = int(st[_k.ST_CLIPS])
+        lost = (t - prev_t) / self._ws['dp'][_k.DP_PERIOD] - clips
+        clipped = f' ({clips} clipped)' if clips else ''
+        if lost > self._ws['dp'][_k.DP_MAX_GAP]:
+            self.gaps += 1
+            warnings.warn(DetectorInputWarning(
+                f'IMU dropout: {t - prev_t:.4f} s without usable samples{clipped} before '
+                f't = {t:.4f} s; residual windows restarted, tests re-arm after '
+                f'{self.config.warmup} s'), stacklevel=4)
+            return
+        self.clipped_spans += 1
+        if self.decision is None:
+            warnings.warn(DetectorInputWarning(
+                f'gyro clipped at its full scale (gyro_clip = {self.config.gyro_clip:.4g} '
+                f'rad/s) for {clips} samples before t = {t:.4f} s: no tests meanwhile; '
+                f'residual windows restarted, tests re-arm after {self.config.warmup} s'),
+                stacklevel=4)
+
     def _distrust_imu(self, t, code):
         """Stop using the IMU stream (stuck or implausible) until a warm-up of trusted data."""
         if self.imu_fault != code:

@@ -61,7 +61,8 @@ ST_SUMS = 33      # the residual buffer's baseline sums (12, :func:`baseline_sum
 ST_T_ESC = 45     # time of the last accepted ESC telemetry [s]; NaN: none
 ST_T_CMD = 46     # time of the last accepted command [s]; NaN: none
 ST_ESC_COUNT = 47  # consecutive ESC deficit samples per rotor (4)
-ST_SIZE = 51
+ST_CLIPS = 51     # clipped IMU samples since the last sample in the windows
+ST_SIZE = 52
 # offsets in the detector parameters ``dp`` (float64, DP_SIZE)
 DP_MASS = 0       # [kg]
 DP_DRAG = 1       # the airspeed filter's time constant [s] and K_D / m in x, y [1/s] (3)
@@ -982,8 +983,10 @@ def imu_step(vp, fw, iw, queue, t, gyro, accel):
         return STEP_IMU_FAULT
     ms = block1(fw, iw, B_MS)
     if hs[HS_WHY] != 0.0:                       # implausible or clipped: treated as lost
-        if hs[HS_WHY] == 3.0 and not math.isnan(ms[MS_T]):
-            motor_advance(vp, ms, queue, t)     # a clipped stream lasts: take the commands
+        if hs[HS_WHY] == 3.0:
+            st[ST_CLIPS] += 1.0                 # received, not lost: Python tells them apart
+            if not math.isnan(ms[MS_T]):
+                motor_advance(vp, ms, queue, t)  # a clipped stream lasts: take the commands
         return 0
     if math.isnan(ms[MS_T]):                    # no command yet: nothing to predict
         st[ST_PREV] = np.nan
@@ -1035,6 +1038,7 @@ def imu_resume(vp, fw, iw, t, gyro, accel):
     else:
         slide_sums(trend, sums, old, buf[pos])
     st[ST_PREV] = t
+    st[ST_CLIPS] = 0.0
     code = 0
     armed = not math.isnan(st[ST_ARMED_AT]) and t >= st[ST_ARMED_AT] - EPS_T
     if st[ST_IMU_FAULT] != 0.0 and armed:      # a warm-up of trusted samples since the fault
