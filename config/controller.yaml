@@ -1,8 +1,8 @@
 # Flight controller (quad_emergency.core.control), SI units. Loaded by
 # quad_emergency.core.control.load_controller_config; docs/control.md explains every choice.
 rate_hz: 500.0                     # Hz, inner-loop rate of both laws (>= 500)
-rotor_speed_gain: 0.3              # -, weight of each ESC telemetry sample in the rotor-speed
-                                   # estimate (0: the open-loop motor model alone)
+rotor_speed_gain: 0.3              # -, weight of the ESC telemetry fused at each law call (the
+                                   # newest sample one period old; 0: the motor model alone)
 gyro_range: 34.90658503988659     # rad/s, where the vehicle's gyro clips (+-2000 deg/s); beyond
                                    # it the yaw rate comes from the model (0: trust the gyro)
 precompute_failures: [1, 2, 3, 4]  # failed rotors whose gain schedules are built at start-up

@@ -9,7 +9,7 @@ from quad_emergency.core.graph import BusError, Component, InProcessBus
 from quad_emergency.core.control.supervisor import FlightController
 from quad_emergency.core.detection import RotorFailureDetector
 from quad_emergency.core.signals import OdometrySample, RotorSpeeds
-from quad_emergency.core.topics import ODOM, ROTOR_COMMAND
+from quad_emergency.core.topics import ODOM, ROTOR_COMMAND, ROTOR_SPEEDS
 from quad_emergency.core.trim import nominal_hover_speeds
 from quad_emergency.core.vehicle import load_vehicle
 
@@ -32,6 +32,46 @@ def test_the_controller_answers_a_re_sent_odometry_with_the_same_command_again()
     assert comp.handle(ODOM, hover_odometry(0.001), 0.001) == []           # mid-period
     [(_, second)] = comp.handle(ODOM, hover_odometry(0.002), 0.002)        # next tick
     assert second.t == 0.002
+
+
+def test_the_esc_telemetry_a_controller_fuses_does_not_depend_on_the_arrival_order():
+    """Over DDS the telemetry of a period comes in the burst of the odometry it goes with, in
+    no fixed order, and the node passes over what ``wants`` refuses; on the bus it comes
+    first, every sample. The commands are the same to the last bit."""
+    vehicle = load_vehicle()
+    w0 = np.array(nominal_hover_speeds(vehicle))
+    rng = np.random.default_rng(4)
+
+    def esc(t):
+        return RotorSpeeds(t, w0 * (1.0 + 0.02 * np.sin(40.0 * t)) + rng.normal(0.0, 2.0, 4))
+
+    samples = [esc(1e-3 * k) for k in range(200)]
+    commands = {}
+    for order in ('bus', 'odometry first'):
+        fc = FlightController(vehicle, {'precompute_failures': []})
+        fc.set_rotor_speeds(0.0, w0)
+        fc.declare_failure((4,), 0.0)           # the law whose lag states use the estimate
+        comp = ControllerComponent(fc, vehicle)
+        out, skipped = [], 0
+        for k in range(0, 200, 2):            # 500 Hz ticks, 1 kHz telemetry
+            t = 1e-3 * k
+            burst = samples[max(0, k - 1):k + 1]
+            if order == 'bus':
+                for s in burst:
+                    comp.handle(ROTOR_SPEEDS, s, t)
+                out += comp.handle(ODOM, hover_odometry(t), t)
+            else:
+                out += comp.handle(ODOM, hover_odometry(t), t)
+                for s in burst:
+                    if comp.wants(ROTOR_SPEEDS, s.t):
+                        comp.handle(ROTOR_SPEEDS, s, t)
+                    else:
+                        skipped += 1
+        commands[order] = np.array([c.speeds for _, c in out])
+        assert fc.motor.fused_t == pytest.approx(0.196)    # one period before the last tick
+    assert skipped == 99                                     # every odd millisecond but 1 ms
+    assert np.array_equal(commands['bus'], commands['odometry first'])
+    assert np.ptp(commands['bus'], axis=0).max() > 1.0      # the telemetry moved the law
 
 
 def test_the_detector_takes_a_command_sent_again_without_a_rejection():

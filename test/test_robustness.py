@@ -255,17 +255,16 @@ def test_the_linear_multi_model_check_of_the_shipped_gains():
 @pytest.mark.parametrize('engine', ['bus', 'compiled'])
 def test_the_controller_node_takes_the_esc_telemetry(engine):
     """The graph delivers /quad/rotor_speeds to the controller (the contract), on the bus and
-    in the compiled loop: its estimate has fused the newest sample."""
-    from quad_emergency.core.kernels import motor as _motor
+    in the compiled loop: its estimate has fused the newest sample one control period old."""
     from quad_emergency.core.scenario import load_scenario, run_scenario
     from quad_emergency.core.topics import CONTROLLER, ROTOR_SPEEDS, subscribed_by
     assert ROTOR_SPEEDS in subscribed_by(CONTROLLER)
     sc = load_scenario('failure_at_hover').with_overrides(duration=2.3, noise=True)
     res = run_scenario(sc, engine=engine)
     fc = next(c.controller for c in res.bus.components if hasattr(c, 'controller'))
-    state = fc.motor.state
-    assert state[_motor.MEASURED_T] == pytest.approx(2.3, abs=1.5e-3)
-    assert state[_motor.FUSED_T] >= 2.3 - 2.5e-3
+    assert fc.motor.measured_t == pytest.approx(2.3, abs=1.5e-3)
+    assert fc.motor.measured_t - 2.5e-3 - fc.period <= fc.motor.fused_t \
+        <= fc.motor.measured_t - fc.period + 1e-9
 
 
 def test_the_law_predicts_over_a_known_odometry_latency():

@@ -307,6 +307,7 @@ class ControllerComponent(Component):
     name = CONTROLLER
     inputs = (ODOM, SETPOINT, FAULT, ROTOR_SPEEDS)
     outputs = (ROTOR_COMMAND, TRIM)
+    filtered_inputs = (ROTOR_SPEEDS,)      # see wants(): one telemetry sample in two
 
     def __init__(self, controller, vehicle, trim_rho=None):
         self.controller = controller
@@ -324,6 +325,19 @@ class ControllerComponent(Component):
         self.trim = None
         self.last_command = None           # the RotorSpeeds of the last tick
         self.refused = []                  # (t, rotors, why) of declarations without a law
+
+    def wants(self, topic_name, stamp):
+        """Return False for ESC telemetry stamped ``stamp`` [s] that no law call will fuse.
+
+        A call at ``t`` fuses the newest sample stamped at or before ``t - period``
+        (:mod:`.kernels.motor`), so a sample 1.5 periods or more before the next tick is
+        always replaced by a newer one when the telemetry is at least twice as fast as the
+        control (1 kHz against 500 Hz shipped): one sample in two is passed over unread.
+        Slower telemetry loses a sample now and then (the motor model bridges it). Passing
+        these over changes nothing the law computes (test_components.py).
+        """
+        period = self._control_period
+        return not period or stamp > self.next_tick - 1.5 * period + _EPS_T
 
     def handle(self, topic_name, sample, t):
         """Store setpoints; run the law on due odometry; switch laws on a declaration."""

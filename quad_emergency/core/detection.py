@@ -1087,6 +1087,7 @@ class RotorFailureDetector:
         self._esc_flag = ()
         self._esc_seen = False
         self._esc_col = None           # column of the open set ESC telemetry flags, or None
+        self._esc_key = None           # what _sync_esc last computed from
         self._w_measured = None
         self._active = np.arange(len(self.hypotheses))   # rotor sets still tested
         self._gap_ref = None           # (t before the dropout, level rows, their parameters)
@@ -1175,15 +1176,25 @@ class RotorFailureDetector:
     @_active.setter
     def _active(self, act):
         self._act = np.asarray(act, dtype=int)
+        self._act_version = getattr(self, '_act_version', 0) + 1
         self._ws['hyp'][:len(self._act)] = self._hmat[self._act]
         self._st[_k.ST_NACT] = len(self._act)
 
     def _sync_esc(self):
-        """Give the kernels the threshold and the post-latch mode of the ESC state."""
+        """Give the kernels the threshold and the post-latch mode of the ESC state.
+
+        Called at every telemetry sample; recomputed only when what it depends on changed
+        (the flagged rotors, the sets still tested, the decisions, the thresholds).
+        """
+        th = self.thresholds
+        key = (self._esc_flag, self._act_version, len(self.decisions), self._esc_seen,
+               th.confirm, th.detect)
+        if key == self._esc_key:
+            return
+        self._esc_key = key
         esc_h = self._esc_hypothesis()
         act = self._active
         self._esc_col = int(np.flatnonzero(act == esc_h)[0]) if esc_h in act else None
-        th = self.thresholds
         self._st[_k.ST_FLOOR] = th.confirm if self._esc_col is not None else th.detect
         self._st[_k.ST_SCREEN_ONLY] = bool(self.decisions and self._esc_seen
                                            and self._esc_col is None)

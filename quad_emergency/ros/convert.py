@@ -245,12 +245,17 @@ class StampCheck:
             raise MessageError(topic_name, 'header.stamp', stamp,
                                f'{stamp - t:.3f} s after the receiver\'s clock ({t:.3f} s; '
                                f'max_stamp_lead {self.max_lead:g} s)')
-        newest = self.newest.get(topic_name)
-        if self.max_age and newest is not None and stamp < newest - self.max_age and \
-                topics.topic(topic_name).qos in (topics.SENSOR, topics.COMMAND):
+        if self.stale(topic_name, stamp):
+            newest = self.newest[topic_name]
             raise MessageError(topic_name, 'header.stamp', stamp,
                                f'{newest - stamp:.3f} s before the newest on the topic '
                                f'({newest:.3f} s; max_stamp_age {self.max_age:g} s)')
+
+    def stale(self, topic_name, stamp):
+        """Return True if ``stamp`` [s] is more than ``max_age`` before the topic's newest."""
+        newest = self.newest.get(topic_name)
+        return bool(self.max_age and newest is not None and stamp < newest - self.max_age
+                    and topics.topic(topic_name).qos in (topics.SENSOR, topics.COMMAND))
 
     def accepted(self, topic_name, stamp):
         """Record the stamp [s] (None: none) of a message that was taken."""

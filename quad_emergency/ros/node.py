@@ -526,12 +526,14 @@ class ComponentNode(Node):
 
         Decided on the header stamp alone (:meth:`Component.wants`), before the message is
         read or checked: nothing acts on it. Not while latched inputs are being settled, and
-        not for a message whose stamp cannot be read (the guard then says what is wrong).
+        not for a message whose stamp cannot be read or is stale (the guard then says what
+        is wrong: a stale stream is a fault to report, not a sample to pass over).
         """
         if self._latched is not None and not self._latched.settled:
             return False
         stamp = convert.header_stamp(msg)
-        if stamp is None or self.component.wants(name, stamp):
+        if stamp is None or self.guard.stamps.stale(name, stamp) or \
+                self.component.wants(name, stamp):
             return False
         self.counters.add(self.counters.skipped, name)
         return True

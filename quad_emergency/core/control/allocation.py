@@ -83,9 +83,12 @@ class MotorEstimate:
         Initial rotor speeds [rad/s].
     gain : float
         Weight of a telemetry sample in [0, 1] (0: the motor model alone).
+    min_age : float
+        [s] a sample is fused once this old (:mod:`..kernels.motor`: the controller's period,
+        so that what it fuses has surely arrived; 0: the newest at once).
     """
 
-    def __init__(self, vehicle, speeds=(0.0, 0.0, 0.0, 0.0), gain=0.0):
+    def __init__(self, vehicle, speeds=(0.0, 0.0, 0.0, 0.0), gain=0.0, min_age=0.0):
         self.vp = pack_vehicle(vehicle)                    # kernel parameter vector
         self.tm = vehicle.motor_time_constant              # [s]
         self.max_accel = vehicle.max_rotor_acceleration    # [rad/s^2]
@@ -93,6 +96,10 @@ class MotorEstimate:
             raise ValueError(f'rotor-speed gain must lie in [0, 1], got {gain!r}')
         self.state = np.full(_motor.SIZE, np.nan)
         self.state[_motor.GAIN] = gain
+        if not (math.isfinite(min_age) and min_age >= 0.0):
+            raise ValueError(f'telemetry min_age must be a finite number >= 0 s, got '
+                             f'{min_age!r}')
+        self.state[_motor.MIN_AGE] = min_age
         self.state[_motor.TRUSTED:_motor.TRUSTED + 4] = 1.0
         self.reset(None, speeds)
 
@@ -124,17 +131,30 @@ class MotorEstimate:
     def t(self, value):
         self.state[_motor.TIME] = np.nan if value is None else value
 
+    @property
+    def measured_t(self):
+        """Stamp [s] of the newest ESC telemetry kept, or None."""
+        t = float(self.state[_motor.RING + 5 * int(self.state[_motor.NEWEST])])
+        return None if math.isnan(t) else t
+
+    @property
+    def fused_t(self):
+        """Stamp [s] of the last ESC telemetry fused, or None."""
+        t = float(self.state[_motor.FUSED_T])
+        return None if math.isnan(t) else t
+
     def reset(self, t, speeds):
         """Set the estimate (and the held command) to ``speeds`` [rad/s] at time ``t`` [s]."""
         self.speeds = speeds
         self.command = speeds
         self.t = t
-        self.state[_motor.MEASURED_T] = self.state[_motor.FUSED_T] = np.nan
+        _motor.clear(self.state)
 
     def measure(self, t, speeds):
         """Take ESC telemetry: measured signed speeds (4,) [rad/s] stamped ``t`` [s].
 
-        Fused at the next :meth:`advance`; an older or repeated stamp is ignored.
+        Fused at the first :meth:`advance` to a time at least ``min_age`` later (the newest
+        such sample); an older or repeated stamp is ignored.
         """
         _motor.measure(self.state, float(t), np.asarray(speeds, dtype=float))
 

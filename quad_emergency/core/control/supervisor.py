@@ -41,7 +41,8 @@ class FlightController:
         self.vehicle = vehicle
         self.config = config
         self.period = 1.0 / config.rate_hz
-        self.motor = MotorEstimate(vehicle, gain=config.rotor_speed_gain)
+        # telemetry one control period old: what a call fuses has surely arrived (kernels.motor)
+        self.motor = MotorEstimate(vehicle, gain=config.rotor_speed_gain, min_age=self.period)
         self.nominal = NominalController(vehicle, config.nominal, motor=self.motor)
         self.schedules = dict(schedules or {})
         for k in config.precompute_failures:

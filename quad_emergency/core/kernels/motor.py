@@ -2,11 +2,19 @@
 
 The estimate lives in a float64 vector ``motor`` (:data:`SIZE`) with named offsets: the
 estimated signed speeds [rad/s] at ``SPEEDS``, the held command [rad/s] at ``COMMAND``, the
-time of the estimate [s] at ``TIME`` (NaN before the first call), the newest ESC telemetry
-(``MEASURED`` speeds at ``MEASURED_T``; NaN: none), the stamp of the last sample fused
-(``FUSED_T``), the fusion gain ``GAIN`` (0: open loop) and per rotor ``TRUSTED`` (1.0: its
-telemetry is fused; a failed rotor's is not). The Python front-end is
+time of the estimate [s] at ``TIME`` (NaN before the first call), the stamp of the last
+sample fused (``FUSED_T``), the fusion gain ``GAIN`` (0: open loop), per rotor ``TRUSTED``
+(1.0: its telemetry is fused; a failed rotor's is not), the age ``MIN_AGE`` [s] a sample
+must have to be fused, and the :data:`SLOTS` newest ESC samples (``RING``: stamp [s], then
+the 4 signed speeds [rad/s]; a NaN stamp: an empty slot). The Python front-end is
 :class:`quad_emergency.core.control.allocation.MotorEstimate`.
+
+Why ``MIN_AGE``: the controller fuses, at a call at ``t``, the newest sample stamped at or
+before ``t - MIN_AGE`` (one control period): those samples have surely arrived. Over DDS the
+samples of the last period come in the same burst as the odometry the call answers, in an
+order the transport does not fix; fusing the newest of them made the flight depend on which
+message a node happened to read first, and the in-process runner and the node graph flew
+different estimates.
 """
 
 import math
@@ -17,12 +25,15 @@ from .params import ACC_MAX, T_MOTOR
 SPEEDS = 0       # 4 values: estimated rotor speeds [rad/s]
 COMMAND = 4      # 4 values: held command [rad/s]
 TIME = 8         # [s] time of SPEEDS; NaN: not started
-MEASURED = 9     # 4 values: the newest ESC telemetry [rad/s]
-MEASURED_T = 13  # [s] its stamp; NaN: none
-FUSED_T = 14     # [s] stamp of the last telemetry fused; NaN: none
-GAIN = 15        # [-] weight of a telemetry sample in the estimate, in [0, 1]
-TRUSTED = 16     # 4 values: 1.0 fuse this rotor's telemetry, 0.0 do not
-SIZE = 20
+FUSED_T = 9      # [s] stamp of the last telemetry fused; NaN: none
+GAIN = 10        # [-] weight of a telemetry sample in the estimate, in [0, 1]
+TRUSTED = 11     # 4 values: 1.0 fuse this rotor's telemetry, 0.0 do not
+MIN_AGE = 15     # [s] a sample is fused once this old (0: the newest at once)
+NEWEST = 16      # slot (0 .. SLOTS - 1) of the newest sample
+RING = 17        # SLOTS x (stamp [s], 4 speeds [rad/s]); a NaN stamp: empty
+#: Samples kept: enough for telemetry up to (SLOTS - 1) / MIN_AGE (2.5 kHz at 500 Hz control).
+SLOTS = 6
+SIZE = RING + 5 * SLOTS
 
 #: [rad/s] a rotor commanded to 0 counts as stopped below this speed.
 STOP_SPEED = 5.0
@@ -66,35 +77,61 @@ def advance(vp, motor, t):
 
 @njit_inline
 def fuse(vp, motor):
-    """Blend the newest unfused ESC telemetry into the estimate (at its time ``TIME``).
+    """Blend the newest unfused ESC telemetry at least ``MIN_AGE`` old into the estimate.
 
-    The measured speeds are carried from their stamp to ``TIME`` by the motor lag under the
-    held command, then ``w <- w + GAIN (w_measured - w)`` for each trusted rotor: a constant
-    gain observer that keeps the lag model between samples and removes its drift (a motor
-    slower or faster than the vehicle file's).
+    The sample is the newest stamped at or before ``TIME - MIN_AGE``. Its speeds are carried
+    from their stamp to ``TIME`` by the motor lag under the held command (exact while the
+    sample is at most one control period old, as it is at 1 kHz telemetry and 500 Hz control),
+    then ``w <- w + GAIN (w_measured - w)`` for each trusted rotor: a constant gain observer
+    that keeps the lag model between samples and removes its drift (a motor slower or faster
+    than the vehicle file's).
     """
-    tm = motor[MEASURED_T]
     gain = motor[GAIN]
-    if not (gain > 0.0) or tm != tm or tm <= motor[FUSED_T]:
+    if not (gain > 0.0):
         return
-    age = motor[TIME] - tm
+    limit = motor[TIME] - motor[MIN_AGE] + 1e-9
+    best = -1
+    best_t = motor[FUSED_T] if motor[FUSED_T] == motor[FUSED_T] else -math.inf
+    for k in range(SLOTS):
+        tk = motor[RING + 5 * k]
+        if tk == tk and best_t < tk <= limit:
+            best, best_t = k, tk
+    if best < 0:
+        return
+    base = RING + 5 * best
+    age = motor[TIME] - best_t
     decay = math.exp(-age / vp[T_MOTOR]) if age > 0.0 else 1.0
     for i in range(4):
         if motor[TRUSTED + i] != 0.0:
             c = motor[COMMAND + i]
-            w = c + (motor[MEASURED + i] - c) * decay
+            w = c + (motor[base + 1 + i] - c) * decay
             motor[SPEEDS + i] += gain * (w - motor[SPEEDS + i])
-    motor[FUSED_T] = tm
+    motor[FUSED_T] = best_t
 
 
 @njit_inline
 def measure(motor, t, speeds):
-    """Record ESC telemetry ``speeds`` (4,) [rad/s] stamped ``t`` [s] (fused at the next call)."""
-    if t != t or t <= motor[MEASURED_T]:
+    """Record ESC telemetry ``speeds`` (4,) [rad/s] stamped ``t`` [s] (fused at a later call).
+
+    A stamp not newer than the newest kept is ignored; the oldest slot is overwritten.
+    """
+    newest = int(motor[NEWEST])
+    last = motor[RING + 5 * newest]
+    if t != t or (last == last and t <= last):
         return
+    k = (newest + 1) % SLOTS
+    base = RING + 5 * k
+    motor[base] = t
     for i in range(4):
-        motor[MEASURED + i] = speeds[i]
-    motor[MEASURED_T] = t
+        motor[base + 1 + i] = speeds[i]
+    motor[NEWEST] = k
+
+
+def clear(motor):
+    """Forget every kept sample and the last fused stamp (Python: a reset of the estimate)."""
+    motor[RING::5] = math.nan
+    motor[NEWEST] = 0.0
+    motor[FUSED_T] = math.nan
 
 
 @njit_inline
