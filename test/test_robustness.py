@@ -224,6 +224,28 @@ def test_a_mismatch_moves_the_centre_of_mass_towards_the_failed_rotor():
     assert cfg.rotor_thrust_scale == (0.95,) * 4 and cfg.odometry_latency == 0.002
 
 
+def test_a_vehicle_file_with_the_centre_of_mass_off_the_hub_centre_flies_the_failure():
+    """The controller that knows a 1 cm offset towards the failed rotor designs on the
+    hub-centred model: on the quasi-trims of the offset vehicle (n_bar 87 deg from body z at
+    r = 0) the spin-up flipped the vehicle (tilt 113 deg, 22 m lost in 2 s)."""
+    from quad_emergency.core.control.fault_tolerant import GainSchedule, hub_centred
+    from quad_emergency.core.scenario import load_scenario, run_scenario
+    offset = rb.Mismatch('CoM +1 cm', com_to_failed=0.01)
+    plant = offset.plant(VEHICLE, 4)
+    assert plant.center_of_mass[1] == pytest.approx(-0.01)
+    centred = hub_centred(plant)
+    assert np.allclose(centred.rotor_pos_b, VEHICLE.rotor_pos_b)
+    assert np.allclose(centred.sensor_pos_b, plant.sensor_pos_b)
+    assert GainSchedule(plant, (4,)).r_bar == pytest.approx(GainSchedule(VEHICLE, (4,)).r_bar,
+                                                            abs=1e-3)
+    base = load_scenario('failure_at_hover')
+    sc = base.with_overrides(failed_rotor=(4,), detection='detector', noise=True, seed=0,
+                             duration=base.failure_time + 4.0)
+    res = run_scenario(sc, vehicle=VEHICLE, controller=FlightController(plant),
+                       plant_vehicle=plant)
+    assert res.summary['max_altitude_loss'] < 0.5 and res.summary['peak_tilt'] < 45.0
+
+
 def test_the_goals_of_a_case():
     ok = rb.CaseResult('m', 4, 'hover', 0.2, 10.0, 1.0, 0.5, 0.0, 0.005)
     assert ok.ok and ok.held

@@ -47,6 +47,24 @@ def fade_weight(abs_r, start, end):
     return 0.5 * (1.0 + math.cos(math.pi * (abs_r - start) / (end - start)))
 
 
+def hub_centred(vehicle):
+    """Return ``vehicle`` with its centre of mass at the hub centre (the sensor kept in place).
+
+    The model :class:`GainSchedule` designs on. With the centre of mass off the hub centre
+    the quasi-trims exist only far from level at low ``|r|``: at 1 cm, ``n_bar`` tilts 0.1
+    deg from the body z axis at r_bar, 4.8 deg at r = -12.8 rad/s and 87 deg at r = 0, since
+    below the hold nothing but the spin's gyroscopic coupling can carry the moment that no
+    remaining rotor opposes. A schedule on them commanded those tilts in the spin-up and
+    flipped the vehicle; the hub-centred one leaves the offset to the loop (docs/control.md
+    "Robustness": a centre of mass towards the failed rotor).
+    """
+    com = tuple(float(c) for c in vehicle.center_of_mass)
+    if not any(com):
+        return vehicle
+    return replace(vehicle, center_of_mass=(0.0, 0.0, 0.0),
+                   sensor_position=tuple(float(c) for c in vehicle.sensor_pos_b))
+
+
 @dataclass(frozen=True)
 class ScheduledPoint:
     """Interpolated operating point and gain at one yaw rate (see :class:`GainSchedule`)."""
@@ -66,6 +84,7 @@ class GainSchedule:
     Parameters
     ----------
     vehicle : Vehicle
+        Designed on with its centre of mass at the hub centre (:func:`hub_centred`).
     failed_rotors : sequence of int
         1-based failed rotor(s).
     config : FaultTolerantConfig, optional
@@ -89,6 +108,7 @@ class GainSchedule:
                 f'hover_preset {self.hover_preset.name!r} and preset {self.preset.name!r} must '
                 f'agree on thrust_lag (the schedule interpolates gains of one state vector)')
         self.roles = roles = failure_roles(failed_rotors)
+        vehicle = hub_centred(vehicle)
         model = QuadrotorModel(vehicle)
         self.hover = relaxed_hover_trim(vehicle, roles, config.rho, model=model)
         self.r_bar = self.hover.r
