@@ -643,6 +643,37 @@ def test_a_clipped_gyro_pauses_the_monitor_without_a_declaration(vehicle, contro
     assert det.clipped_spans == 0 and det.gaps == 0   # still clipping: no span ended yet
 
 
+@pytest.mark.parametrize('lag, uncertainty, declared', [
+    (0.04, None, [(4,)]), (0.01, None, [(4,)]), (0.04, 0.0, None)])
+def test_a_motor_off_the_file_lag_is_not_read_as_a_second_failure(
+        vehicle, lag, uncertainty, declared):
+    """Cruise, rotor 4 lost, the plant's motors at 40 or 10 ms (the file: 20). In the spin-up
+    the opposite rotor is pulsed; against a 20 ms motor model alone its ESC telemetry read as
+    a deficit and rotors 2, 1 and 3 were declared too (``esc_lag_uncertainty: 0``). The
+    envelope models (10 ms faster, 20 ms slower) keep such a motor inside."""
+    from quad_emergency.core import robustness as rb
+    from quad_emergency.core.detection import load_detection_config
+    from quad_emergency.core.scenario import load_scenario, run_scenario
+    from quad_emergency.core.sim import load_sim_config
+    cfg = load_detection_config()
+    if uncertainty is not None:
+        cfg = replace(cfg, esc_lag_uncertainty=uncertainty)
+    plant = rb.Mismatch('lag', motor_time_constant=lag)
+    base = load_scenario('failure_in_cruise')
+    sc = base.with_overrides(failed_rotor=(4,), detection='detector', noise=True, seed=0,
+                             duration=base.failure_time + 3.0)
+    res = run_scenario(sc, vehicle=vehicle, sim_config=plant.sim(load_sim_config()),
+                       detector=RotorFailureDetector(vehicle, cfg),
+                       plant_vehicle=plant.plant(vehicle, 4))
+    det = next(c.detector for c in res.bus.components if hasattr(c, 'detector'))
+    rotors = [d.rotors for d in det.decisions]
+    assert rotors[0] == (4,) and res.fault_declared_at - base.failure_time < 0.02
+    if declared is None:
+        assert len(rotors) > 1, rotors           # the defect, without the envelope
+    else:
+        assert rotors == declared
+
+
 def fly_path(start_w, seed, duration, esc=True):
     """Fly the emergency path on maps/single_box.yaml (rotor 4 lost at 1 s); return the detector.
 

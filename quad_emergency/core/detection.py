@@ -123,6 +123,7 @@ class DetectionConfig:
     pair_prior: float = 1.0e-3                      # [-]
     decay_modes: tuple = DECAY_MODES
     esc_relative_tolerance: float = 0.1             # [-]
+    esc_lag_uncertainty: float = 0.02               # [s] plant lag - model lag, either way
     esc_samples: int = 2
     esc_timeout: float = 0.1                        # [s]
     stuck_samples: int = 4                          # [samples] identical vectors -> stuck
@@ -175,7 +176,8 @@ def _validate(c):
                 'airspeed_filter_time'):
         f.real(key, positive=True)
     for key in ('fit_allowance', 'warmup', 'momentum_model_error', 'min_loss_fraction',
-                'esc_relative_tolerance', 'specific_force_margin', 'gyro_clip'):
+                'esc_relative_tolerance', 'esc_lag_uncertainty', 'specific_force_margin',
+                'gyro_clip'):
         f.real(key, nonnegative=True)
     for key in _PROBABILITIES + ('pair_prior',):
         p = f.real(key, positive=True)
@@ -723,9 +725,13 @@ class _MotorModel:
         Its kernel parameters (default: packed here).
     state : float64 array (MS_SIZE,), optional
         Where the state lives (a view into the detector's workspace).
+    lag_uncertainty : float
+        [s] how far the motors' lag may be from the vehicle file's: the envelope models run
+        the same commands at that much faster and slower lags (:func:`.kernels.detection.
+        envelope_lags`; 0: none).
     """
 
-    def __init__(self, vehicle, vp=None, state=None):
+    def __init__(self, vehicle, vp=None, state=None, lag_uncertainty=0.0):
         self.vp = vp if vp is not None else pack_vehicle(vehicle)
         self.spin = tuple(float(s) for s in vehicle.spin)
         self.spin_a = np.array(self.spin)           # the same, for the kernels
@@ -733,6 +739,8 @@ class _MotorModel:
         self.state[:] = 0.0
         self.state[_k.MS_T] = math.nan
         self.state[_k.MS_RUN:_k.MS_RUN + 4] = 1.0
+        self.state[_k.MS_TAU_ENV:_k.MS_TAU_ENV + 2] = _k.envelope_lags(
+            vehicle.motor_time_constant, lag_uncertainty)
         self.queue = np.zeros((16, 5))
         self._w0 = np.zeros(4)
 
@@ -1074,7 +1082,8 @@ class RotorFailureDetector:
         self._fw, self._iw, ws = _k.pack_workspace(self._workspace())
         self._ws = ws
         self._st, self._buf, self._hist, self._ring = ws['st'], ws['buf'], ws['hist'], ws['ring']
-        self._motor = _MotorModel(self.vehicle, self._vp, ws['ms'])
+        self._motor = _MotorModel(self.vehicle, self._vp, ws['ms'],
+                                  self.config.esc_lag_uncertainty)
         if getattr(self, 'health', None) is None:
             self.health = ImuHealth(self.config, self._accel_limit, ws['hp'], ws['hs'])
         else:

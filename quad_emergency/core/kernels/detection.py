@@ -591,9 +591,30 @@ MS_CMD = 5        # the command held now (4) [rad/s], limited
 MS_RUN = 9        # 1.0 for a rotor still turning, 0.0 for one declared lost (4)
 MS_HEAD = 13      # first pending row of ``queue``
 MS_COUNT = 14     # pending commands
-MS_SIZE = 15
+MS_ENV = 15       # the same commands through a faster, then a slower motor (4 + 4) [rad/s]
+MS_TAU_ENV = 23   # their lags (2) [s]; 0: no envelope (the model's own lag)
+MS_SIZE = 25
 QUEUE_FULL = 2    # :func:`motor_command`: the queue needs more rows
 EPS_T = 1e-9      # [s] time tolerance
+
+
+@njit_inline
+def _propagate(ms, base, tau, a, h):
+    """Advance the 4 speeds at ``ms[base]`` by ``h`` [s] under the held command (lag ``tau``)."""
+    for i in range(4):
+        c = ms[MS_CMD + i]
+        w = ms[base + i]
+        d = c - w
+        step = h
+        if abs(d) > a * tau:                    # slew-rate limited part
+            t1 = (abs(d) - a * tau) / a
+            if step <= t1:
+                ms[base + i] = w + math.copysign(a * step, d)
+                continue
+            w += math.copysign(a * t1, d)
+            step -= t1
+            d = c - w
+        ms[base + i] = c - d * math.exp(-step / tau)
 
 
 @njit
@@ -603,24 +624,25 @@ def motor_propagate(vp, ms, h):
     The exact solution of the motor ODE ``w' = (w_cmd - w) / T_m`` with the slew-rate limit
     ``|w'| <= a_max`` (the simulator's motors, :func:`.rigid_body.motor_rate`) for a held
     command: a ramp at the limit while ``|w_cmd - w| > a_max T_m``, then the exponential.
+    The envelope models (``MS_ENV``) follow the same commands with their own lags.
     """
     if h <= 0.0:
         return
-    tau, a = vp[T_MOTOR], vp[ACC_MAX]
-    for i in range(4):
-        c = ms[MS_CMD + i]
-        w = ms[MS_W + i]
-        d = c - w
-        step = h
-        if abs(d) > a * tau:                    # slew-rate limited part
-            t1 = (abs(d) - a * tau) / a
-            if step <= t1:
-                ms[MS_W + i] = w + math.copysign(a * step, d)
-                continue
-            w += math.copysign(a * t1, d)
-            step -= t1
-            d = c - w
-        ms[MS_W + i] = c - d * math.exp(-step / tau)
+    a = vp[ACC_MAX]
+    _propagate(ms, MS_W, vp[T_MOTOR], a, h)
+    for k in range(2):
+        tau = ms[MS_TAU_ENV + k]
+        if tau > 0.0:
+            _propagate(ms, MS_ENV + 4 * k, tau, a, h)
+
+
+def envelope_lags(tau, uncertainty):
+    """Return the lags [s] of the envelope models for a model lag ``tau`` [s] off by up to
+    ``uncertainty`` [s] either way: ``(max(tau - uncertainty, tau / 4), tau + uncertainty)``
+    (a quarter of the lag at least: a motor cannot be arbitrarily fast); (0, 0) for none."""
+    if not uncertainty > 0.0:
+        return 0.0, 0.0
+    return max(tau - uncertainty, 0.25 * tau), tau + uncertainty
 
 
 @njit
@@ -664,6 +686,7 @@ def motor_command(vp, ms, queue, t, cmd, w0, start_at_w0):
         ms[MS_T] = t
         for i in range(4):
             ms[MS_W + i] = w0[i] if start_at_w0 else lim[i]
+            ms[MS_ENV + i] = ms[MS_ENV + 4 + i] = ms[MS_W + i]
         return 1
     head, count = int(ms[MS_HEAD]), int(ms[MS_COUNT])
     if head + count >= queue.shape[0]:
@@ -688,6 +711,7 @@ def motor_kill(ms, queue, rotor):
     if math.isnan(ms[MS_T]):
         return
     ms[MS_W + rotor] = 0.0
+    ms[MS_ENV + rotor] = ms[MS_ENV + 4 + rotor] = 0.0
     ms[MS_CMD + rotor] = 0.0
     head, count = int(ms[MS_HEAD]), int(ms[MS_COUNT])
     for k in range(head, head + count):
@@ -1058,7 +1082,8 @@ def esc_deficit(spin, predicted, measured, floor, relative):
 
     The signed deficit ``spin (w_pred - w_meas)`` [rad/s] counts when it exceeds both the
     noise floor ``floor`` [rad/s] and ``relative |w_pred|`` (one sample; the caller counts
-    consecutive ones against ``esc_samples``).
+    consecutive ones against ``esc_samples``). ``predicted`` is the slowest of the model and
+    its envelope (:func:`telemetry_step`).
     """
     return spin * (predicted - measured) > max(floor, relative * abs(predicted))
 
@@ -1099,9 +1124,13 @@ def telemetry_step(vp, st, ms, queue, t, speeds, spin, floor, relative, counts):
     (``st[ST_T_ESC]``) is refused; before the motor model starts nothing is counted; else
     ``counts[i]`` is rotor i's run of consecutive deficits (:func:`esc_deficit` against the
     speeds predicted at ``t``, ``spin`` (4,) the spin directions, ``floor`` [rad/s] and
-    ``relative`` its thresholds), 0 for a rotor known lost. Changes nothing else: the caller
-    takes the sample with :func:`take_telemetry`. Return the largest count,
-    :data:`TEL_OUT_OF_ORDER` or :data:`TEL_NO_MODEL`.
+    ``relative`` its thresholds), 0 for a rotor known lost. The prediction is the slowest,
+    in each rotor's spin direction, of the motor model and its two envelope models (the same
+    commands through a faster and a slower motor, ``esc_lag_uncertainty``): a motor whose
+    lag is within the band is never read as a deficit while it slews. At a steady command
+    the three agree. Changes nothing else: the caller takes the sample with
+    :func:`take_telemetry`. Return the largest count, :data:`TEL_OUT_OF_ORDER` or
+    :data:`TEL_NO_MODEL`.
     """
     te = st[ST_T_ESC]
     if te == te and t <= te + EPS_T:
@@ -1115,9 +1144,12 @@ def telemetry_step(vp, st, ms, queue, t, speeds, spin, floor, relative, counts):
         ahead = ms
     top = 0
     for i in range(4):
+        w = ahead[MS_W + i]
+        for k in range(2):
+            if ms[MS_TAU_ENV + k] > 0.0 and spin[i] * ahead[MS_ENV + 4 * k + i] < spin[i] * w:
+                w = ahead[MS_ENV + 4 * k + i]
         k = 0
-        if ms[MS_RUN + i] != 0.0 and esc_deficit(spin[i], ahead[MS_W + i], speeds[i], floor,
-                                                 relative):
+        if ms[MS_RUN + i] != 0.0 and esc_deficit(spin[i], w, speeds[i], floor, relative):
             k = int(st[ST_ESC_COUNT + i]) + 1
         counts[i] = k
         top = max(top, k)
