@@ -40,8 +40,10 @@ decay_modes: [instant, lag]        # spin-down shapes tested (lag: motor time co
 # ESC telemetry (a second channel; never declares alone)
 esc_relative_tolerance: 0.1        # -, speed deficit accepted as model error (fraction)
 esc_lag_uncertainty: 0.02          # s, how far the motor lag may be from the vehicle file's
-                                   # (10-40 ms for 20): a slewing rotor may trail or lead the
-                                   # motor model by the model's own change over this time
+                                   # (10-40 ms for 20): the check takes the slowest of the model
+                                   # and the same commands through a faster and a slower motor
+esc_delay_uncertainty: 0.005       # s, and a command may act (or the telemetry report) this
+                                   # much late: the check also allows the last 5 ms' predictions
 esc_samples: 2                     # consecutive deficient samples that flag a rotor
 esc_timeout: 0.1                   # s, flag without IMU confirmation -> telemetry warning
 

@@ -643,33 +643,37 @@ def test_a_clipped_gyro_pauses_the_monitor_without_a_declaration(vehicle, contro
     assert det.clipped_spans == 0 and det.gaps == 0   # still clipping: no span ended yet
 
 
-@pytest.mark.parametrize('lag, uncertainty, declared', [
-    (0.04, None, [(4,)]), (0.01, None, [(4,)]), (0.04, 0.0, None)])
-def test_a_motor_off_the_file_lag_is_not_read_as_a_second_failure(
-        vehicle, lag, uncertainty, declared):
-    """Cruise, rotor 4 lost, the plant's motors at 40 or 10 ms (the file: 20). In the spin-up
-    the opposite rotor is pulsed; against a 20 ms motor model alone its ESC telemetry read as
-    a deficit and rotors 2, 1 and 3 were declared too (``esc_lag_uncertainty: 0``). The
-    envelope models (10 ms faster, 20 ms slower) keep such a motor inside."""
+@pytest.mark.parametrize('plant, changes, declared', [
+    (dict(motor_time_constant=0.04), {}, [(4,)]),
+    (dict(motor_time_constant=0.01), {}, [(4,)]),
+    (dict(motor_time_constant=0.04), dict(esc_lag_uncertainty=0.0), None),
+    (dict(odometry_latency=0.005), {}, [(4,)]),
+    (dict(odometry_latency=0.005), dict(esc_delay_uncertainty=0.0), None)])
+def test_a_motor_off_the_file_is_not_read_as_a_second_failure(vehicle, plant, changes,
+                                                              declared):
+    """Cruise, rotor 4 lost. In the spin-up the opposite rotor is pulsed (2 ms bursts); its
+    ESC telemetry against the 20 ms motor model alone read as a deficit, and further rotors
+    were declared. With plant motors at 40 ms (the file: 20): rotors 2, 1 and 3 (without
+    ``esc_lag_uncertainty``). With 5 ms odometry latency the pulses reach the motor a sample
+    or two after the model expects them: 2 and 3 (without ``esc_delay_uncertainty``). The
+    envelope of models and the delay window keep such a motor inside."""
     from quad_emergency.core import robustness as rb
     from quad_emergency.core.detection import load_detection_config
     from quad_emergency.core.scenario import load_scenario, run_scenario
     from quad_emergency.core.sim import load_sim_config
-    cfg = load_detection_config()
-    if uncertainty is not None:
-        cfg = replace(cfg, esc_lag_uncertainty=uncertainty)
-    plant = rb.Mismatch('lag', motor_time_constant=lag)
+    mismatch = rb.Mismatch('plant', **plant)
     base = load_scenario('failure_in_cruise')
     sc = base.with_overrides(failed_rotor=(4,), detection='detector', noise=True, seed=0,
                              duration=base.failure_time + 3.0)
-    res = run_scenario(sc, vehicle=vehicle, sim_config=plant.sim(load_sim_config()),
-                       detector=RotorFailureDetector(vehicle, cfg),
-                       plant_vehicle=plant.plant(vehicle, 4))
+    res = run_scenario(sc, vehicle=vehicle, sim_config=mismatch.sim(load_sim_config()),
+                       detector=RotorFailureDetector(
+                           vehicle, replace(load_detection_config(), **changes)),
+                       plant_vehicle=mismatch.plant(vehicle, 4))
     det = next(c.detector for c in res.bus.components if hasattr(c, 'detector'))
     rotors = [d.rotors for d in det.decisions]
     assert rotors[0] == (4,) and res.fault_declared_at - base.failure_time < 0.02
     if declared is None:
-        assert len(rotors) > 1, rotors           # the defect, without the envelope
+        assert len(rotors) > 1, rotors           # the defect, without the allowance
     else:
         assert rotors == declared
 

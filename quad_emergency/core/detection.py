@@ -124,6 +124,7 @@ class DetectionConfig:
     decay_modes: tuple = DECAY_MODES
     esc_relative_tolerance: float = 0.1             # [-]
     esc_lag_uncertainty: float = 0.02               # [s] plant lag - model lag, either way
+    esc_delay_uncertainty: float = 0.005            # [s] command / telemetry delay
     esc_samples: int = 2
     esc_timeout: float = 0.1                        # [s]
     stuck_samples: int = 4                          # [samples] identical vectors -> stuck
@@ -176,7 +177,8 @@ def _validate(c):
                 'airspeed_filter_time'):
         f.real(key, positive=True)
     for key in ('fit_allowance', 'warmup', 'momentum_model_error', 'min_loss_fraction',
-                'esc_relative_tolerance', 'esc_lag_uncertainty', 'specific_force_margin',
+                'esc_relative_tolerance', 'esc_lag_uncertainty', 'esc_delay_uncertainty',
+                'specific_force_margin',
                 'gyro_clip'):
         f.real(key, nonnegative=True)
     for key in _PROBABILITIES + ('pair_prior',):
@@ -1092,6 +1094,9 @@ class RotorFailureDetector:
         st[[_k.ST_T_IMU, _k.ST_PREV, _k.ST_ARMED_AT]] = math.nan
         st[_k.ST_PY_EVAL] = self._record
         st[[_k.ST_T_ESC, _k.ST_T_CMD]] = math.nan
+        st[_k.ST_ESC_NEXT:_k.ST_ESC_NEXT + 4] = math.nan   # the ESC check's delay ring: empty
+        st[_k.ST_ESC_RING::5] = math.nan
+        st[_k.ST_ESC_POS] = 0.0
         self._esc_since = None
         self._esc_flag = ()
         self._esc_seen = False
@@ -1355,7 +1360,7 @@ class RotorFailureDetector:
         top = _k.telemetry_step(self._vp, self._st, motor.state, motor.queue, t,
                                 np.asarray(speeds, dtype=float), motor.spin_a,
                                 self.thresholds.esc_z * c.esc_noise, c.esc_relative_tolerance,
-                                counts)
+                                c.esc_delay_uncertainty, counts)
         if top == _k.TEL_OUT_OF_ORDER:
             return self._reject('out_of_order', f'telemetry at t = {t!r} s is not newer than '
                                                 f'the last one ({self._t_esc!r} s)')

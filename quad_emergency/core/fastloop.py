@@ -208,6 +208,7 @@ class FastLoop:
         dv[_loop.DV_ESC_FLOOR] = det.thresholds.esc_z * c.esc_noise
         dv[_loop.DV_ESC_REL], dv[_loop.DV_ESC_SAMPLES] = c.esc_relative_tolerance, \
             c.esc_samples
+        dv[_loop.DV_ESC_DELAY] = c.esc_delay_uncertainty
         dv[_loop.DV_HAS_W0] = 0.0 if det._w_measured is None else 1.0
         dv[_loop.DV_WARMUP] = c.warmup
         dv[_loop.DV_SPIN:_loop.DV_SPIN + 4] = motor.spin_a

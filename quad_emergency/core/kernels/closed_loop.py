@@ -107,7 +107,8 @@ DV_LATE = 16          # late commands counted here
 DV_PENDING = 17       # PEND_* bits: the step's inputs Python still has to feed
 DV_IMU_CODE = 18      # imu_step's code of the step's IMU sample (with PEND_IMU_CODE)
 DV_SPIN = 19          # the rotors' spin directions (4)
-DV_SIZE = 23
+DV_ESC_DELAY = 23     # [s] esc_delay_uncertainty
+DV_SIZE = 24
 PEND_IMU, PEND_IMU_CODE, PEND_ESC, PEND_CMD = 1, 2, 4, 8
 
 
@@ -244,7 +245,7 @@ def _det_telemetry(dvp, dv, st, ms, queue, esc, counts):
     has not started or a rotor reaches the flag count: Python's (``update_telemetry``).
     """
     top = telemetry_step(dvp, st, ms, queue, esc[0], esc[1:5], dv[DV_SPIN:DV_SPIN + 4],
-                         dv[DV_ESC_FLOOR], dv[DV_ESC_REL], counts)
+                         dv[DV_ESC_FLOOR], dv[DV_ESC_REL], dv[DV_ESC_DELAY], counts)
     if top < 0 or top >= dv[DV_ESC_SAMPLES]:
         return False
     take_telemetry(st, esc[0], counts)

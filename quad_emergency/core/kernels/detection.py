@@ -62,7 +62,12 @@ ST_T_ESC = 45     # time of the last accepted ESC telemetry [s]; NaN: none
 ST_T_CMD = 46     # time of the last accepted command [s]; NaN: none
 ST_ESC_COUNT = 47  # consecutive ESC deficit samples per rotor (4)
 ST_CLIPS = 51     # clipped IMU samples since the last sample in the windows
-ST_SIZE = 52
+ST_ESC_NEXT = 52  # the prediction being checked (4), kept in the ring by take_telemetry
+ST_ESC_POS = 56   # ring slot of the newest kept prediction
+ST_ESC_RING = 57  # ESC_SLOTS x (stamp [s], the slowest prediction of the 4 rotors [rad/s])
+#: Predictions kept for the delay window (at 1 kHz telemetry: 8 ms).
+ESC_SLOTS = 8
+ST_SIZE = ST_ESC_RING + 5 * ESC_SLOTS
 # offsets in the detector parameters ``dp`` (float64, DP_SIZE)
 DP_MASS = 0       # [kg]
 DP_DRAG = 1       # the airspeed filter's time constant [s] and K_D / m in x, y [1/s] (3)
@@ -1117,25 +1122,29 @@ def command_step(vp, st, ms, queue, t, cmd, w0, start_at_w0, warmup):
 
 
 @njit_inline
-def telemetry_step(vp, st, ms, queue, t, speeds, spin, floor, relative, counts):
+def telemetry_step(vp, st, ms, queue, t, speeds, spin, floor, relative, delay, counts):
     """Check ESC telemetry ``speeds`` (4,) [rad/s] at ``t`` [s]; fill the deficit ``counts``.
 
     RotorFailureDetector.update_telemetry up to its flags: telemetry not newer than the last
     (``st[ST_T_ESC]``) is refused; before the motor model starts nothing is counted; else
     ``counts[i]`` is rotor i's run of consecutive deficits (:func:`esc_deficit` against the
     speeds predicted at ``t``, ``spin`` (4,) the spin directions, ``floor`` [rad/s] and
-    ``relative`` its thresholds), 0 for a rotor known lost. The prediction is the slowest,
-    in each rotor's spin direction, of the motor model and its two envelope models (the same
-    commands through a faster and a slower motor, ``esc_lag_uncertainty``): a motor whose
-    lag is within the band is never read as a deficit while it slews. At a steady command
-    the three agree. Changes nothing else: the caller takes the sample with
-    :func:`take_telemetry`. Return the largest count, :data:`TEL_OUT_OF_ORDER` or
-    :data:`TEL_NO_MODEL`.
+    ``relative`` its thresholds), 0 for a rotor known lost.
+
+    The prediction allows the motor's real timing: it is the slowest, in each rotor's spin
+    direction, of the motor model and its two envelope models (the same commands through a
+    faster and a slower motor, ``esc_lag_uncertainty``), now and at the telemetry samples of
+    the last ``delay`` [s] (``esc_delay_uncertainty``: a command that acts, or telemetry that
+    reports, that much late). At a steady command they all agree. The prediction now waits
+    in ``st[ST_ESC_NEXT]`` for :func:`take_telemetry`; nothing else is changed. Return the
+    largest count, :data:`TEL_OUT_OF_ORDER` or :data:`TEL_NO_MODEL`.
     """
     te = st[ST_T_ESC]
     if te == te and t <= te + EPS_T:
         return TEL_OUT_OF_ORDER
     if ms[MS_T] != ms[MS_T]:
+        for i in range(4):
+            st[ST_ESC_NEXT + i] = np.nan         # nothing predicted: nothing kept
         return TEL_NO_MODEL
     if t >= ms[MS_T]:
         ahead = ms.copy()                       # the prediction does not move the model
@@ -1148,6 +1157,12 @@ def telemetry_step(vp, st, ms, queue, t, speeds, spin, floor, relative, counts):
         for k in range(2):
             if ms[MS_TAU_ENV + k] > 0.0 and spin[i] * ahead[MS_ENV + 4 * k + i] < spin[i] * w:
                 w = ahead[MS_ENV + 4 * k + i]
+        st[ST_ESC_NEXT + i] = w
+        for k in range(ESC_SLOTS):
+            base = ST_ESC_RING + 5 * k
+            old = st[base + 1 + i]
+            if st[base] >= t - delay - EPS_T and old == old and spin[i] * old < spin[i] * w:
+                w = old
         k = 0
         if ms[MS_RUN + i] != 0.0 and esc_deficit(spin[i], w, speeds[i], floor, relative):
             k = int(st[ST_ESC_COUNT + i]) + 1
@@ -1163,6 +1178,12 @@ def take_telemetry(st, t, counts):
     ``counts`` None: the motor model had not started (:data:`TEL_NO_MODEL`), the counts stay.
     """
     st[ST_T_ESC] = t
+    k = (int(st[ST_ESC_POS]) + 1) % ESC_SLOTS   # keep the prediction (telemetry_step)
+    base = ST_ESC_RING + 5 * k
+    st[base] = t
+    for i in range(4):
+        st[base + 1 + i] = st[ST_ESC_NEXT + i]
+    st[ST_ESC_POS] = k
     if counts is not None:
         for i in range(4):
             st[ST_ESC_COUNT + i] = counts[i]
