@@ -68,6 +68,7 @@ from scipy import stats
 
 from .dynamics import QuadrotorModel
 from .kernels import detection as _k
+from .kernels.motor import ring_clear
 from .kernels.params import pack_vehicle
 from .fileio import ConfigError, Fields, load_yaml_mapping, replace_from_mapping
 from .signals import FaultStatus
@@ -1095,8 +1096,7 @@ class RotorFailureDetector:
         st[_k.ST_PY_EVAL] = self._record
         st[[_k.ST_T_ESC, _k.ST_T_CMD]] = math.nan
         st[_k.ST_ESC_NEXT:_k.ST_ESC_NEXT + 4] = math.nan   # the ESC check's delay ring: empty
-        st[_k.ST_ESC_RING::5] = math.nan
-        st[_k.ST_ESC_POS] = 0.0
+        ring_clear(st, _k.ST_ESC_RING, _k.ESC_SLOTS, _k.ST_ESC_POS)
         self._esc_since = None
         self._esc_flag = ()
         self._esc_seen = False
@@ -1190,7 +1190,6 @@ class RotorFailureDetector:
     @_active.setter
     def _active(self, act):
         self._act = np.asarray(act, dtype=int)
-        self._act_version = getattr(self, '_act_version', 0) + 1
         self._ws['hyp'][:len(self._act)] = self._hmat[self._act]
         self._st[_k.ST_NACT] = len(self._act)
 
@@ -1201,7 +1200,7 @@ class RotorFailureDetector:
         (the flagged rotors, the sets still tested, the decisions, the thresholds).
         """
         th = self.thresholds
-        key = (self._esc_flag, self._act_version, len(self.decisions), self._esc_seen,
+        key = (self._esc_flag, self._act.tobytes(), len(self.decisions), self._esc_seen,
                th.confirm, th.detect)
         if key == self._esc_key:
             return

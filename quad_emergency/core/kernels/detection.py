@@ -25,8 +25,9 @@ import math
 import numpy as np
 
 from .jit import c_view, njit, njit_inline
+from .motor import ring_store
 from .params import ACC_MAX, INERTIA_INV, IPA_X, T_MOTOR, rotor_block
-from .plant import limit_command
+from .plant import CLIPPED_FRACTION, limit_command
 from .rigid_body import angular_acceleration
 from .rotor import wrench
 
@@ -746,8 +747,6 @@ HS_WHY = 12
 HS_CODE = 13          # the latest verdict (IMU_*_CODE)
 HS_SIZE = 14
 IMU_OK, IMU_STUCK_CODE, IMU_IMPLAUSIBLE_CODE = 0, 1, 2
-#: a gyro axis at or beyond this fraction of the full scale counts as clipped
-CLIPPED = 0.98
 
 
 @njit_inline
@@ -783,7 +782,7 @@ def health_check(hp, hs, gyro, accel):
     why = 0.0
     if g_max >= rng:
         why = 1.0
-    elif clip > 0.0 and g_max >= CLIPPED * clip:
+    elif clip > 0.0 and g_max >= CLIPPED_FRACTION * clip:
         why = 3.0            # clipped: the rates (and a lever arm's centripetal term) unknown
     elif norm > hp[HP_ACCEL_LIMIT] or az < -hp[HP_MARGIN]:
         why = 2.0
@@ -1178,12 +1177,8 @@ def take_telemetry(st, t, counts):
     ``counts`` None: the motor model had not started (:data:`TEL_NO_MODEL`), the counts stay.
     """
     st[ST_T_ESC] = t
-    k = (int(st[ST_ESC_POS]) + 1) % ESC_SLOTS   # keep the prediction (telemetry_step)
-    base = ST_ESC_RING + 5 * k
-    st[base] = t
-    for i in range(4):
-        st[base + 1 + i] = st[ST_ESC_NEXT + i]
-    st[ST_ESC_POS] = k
+    ring_store(st, ST_ESC_RING, ESC_SLOTS, ST_ESC_POS, t,   # the prediction (telemetry_step)
+               st[ST_ESC_NEXT:ST_ESC_NEXT + 4])
     if counts is not None:
         for i in range(4):
             st[ST_ESC_COUNT + i] = counts[i]

@@ -22,6 +22,7 @@ from . import motor as _motor
 from .frames import apply, apply_t, cross, quat_multiply, rotmat, unit
 from .jit import njit, njit_inline
 from .params import GRAVITY, MASS, SENSOR, SPEED_MAX
+from .plant import CLIPPED_FRACTION
 from .rigid_body import angular_acceleration, motor_rate
 from .rotor import hub_air_speed_sq, max_thrust, speed_for_thrust, wrench
 
@@ -51,8 +52,6 @@ I_BAND = 21        # |error| [m] per axis within which the integrals run (anti-w
 R_BAR = 22         # yaw rate of the relaxed hover [rad/s]
 LATENCY = 23       # [s] odometry latency the law predicts the state over (0: none)
 SIZE = 24
-#: a measured |r| at or above this fraction of the gyro range counts as clipped
-SATURATED = 0.98
 
 # schedule table columns
 MAX_STATES = 6
@@ -115,7 +114,7 @@ def pack_config(config, schedule, gyro_range=0.0):
     cfg[N_STATES] = schedule.n_states
     cfg[R0] = schedule.r0
     cfg[DR] = schedule.dr
-    cfg[GYRO_LIMIT] = SATURATED * gyro_range if gyro_range > 0.0 else math.inf
+    cfg[GYRO_LIMIT] = CLIPPED_FRACTION * gyro_range if gyro_range > 0.0 else math.inf
     cfg[XY_GAIN] = config.position_integral_gain
     cfg[XY_LIMIT] = config.position_integral_limit
     cfg[I_BAND] = config.integral_band

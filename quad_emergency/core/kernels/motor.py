@@ -115,23 +115,35 @@ def measure(motor, t, speeds):
 
     A stamp not newer than the newest kept is ignored; the oldest slot is overwritten.
     """
-    newest = int(motor[NEWEST])
-    last = motor[RING + 5 * newest]
+    last = motor[RING + 5 * int(motor[NEWEST])]
     if t != t or (last == last and t <= last):
         return
-    k = (newest + 1) % SLOTS
-    base = RING + 5 * k
-    motor[base] = t
-    for i in range(4):
-        motor[base + 1 + i] = speeds[i]
-    motor[NEWEST] = k
+    ring_store(motor, RING, SLOTS, NEWEST, t, speeds)
 
 
 def clear(motor):
     """Forget every kept sample and the last fused stamp (Python: a reset of the estimate)."""
-    motor[RING::5] = math.nan
-    motor[NEWEST] = 0.0
+    ring_clear(motor, RING, SLOTS, NEWEST)
     motor[FUSED_T] = math.nan
+
+
+# -- a ring of stamped rotor-speed rows in a flat state vector (here and in the detector) ----
+@njit_inline
+def ring_store(v, base, slots, pos, t, speeds):
+    """Store the row (``t`` [s], ``speeds`` (4,) [rad/s]) in the ring of ``slots`` rows of 5
+    at ``v[base]``, in the slot after ``v[pos]`` (the newest; the oldest is overwritten)."""
+    k = (int(v[pos]) + 1) % slots
+    row = base + 5 * k
+    v[row] = t
+    for i in range(4):
+        v[row + 1 + i] = speeds[i]
+    v[pos] = k
+
+
+def ring_clear(v, base, slots, pos):
+    """Empty the ring of :func:`ring_store` (NaN stamps)."""
+    v[base:base + 5 * slots:5] = math.nan
+    v[pos] = 0.0
 
 
 @njit_inline

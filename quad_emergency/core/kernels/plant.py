@@ -61,6 +61,12 @@ def perturb_quaternion(q, dx, dy, dz, out):
     out[0], out[1], out[2], out[3] = w / n, x / n, y / n, z / n
 
 
+#: A reader (the detector, the fault-tolerant law) counts a gyro axis at or beyond this
+#: fraction of its full scale as clipped: noise rides on the clip level, so an exact
+#: comparison with it would miss most clipped samples.
+CLIPPED_FRACTION = 0.98
+
+
 @njit_inline
 def saturate(values, limit, out):
     """Clip each of ``values`` to ``[-limit, limit]`` into ``out`` (a gyro's range)."""
