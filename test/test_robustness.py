@@ -236,8 +236,7 @@ def test_a_vehicle_file_with_the_centre_of_mass_off_the_hub_centre_flies_the_fai
     centred = hub_centred(plant)
     assert np.allclose(centred.rotor_pos_b, VEHICLE.rotor_pos_b)
     assert np.allclose(centred.sensor_pos_b, plant.sensor_pos_b)
-    assert GainSchedule(plant, (4,)).r_bar == pytest.approx(GainSchedule(VEHICLE, (4,)).r_bar,
-                                                            abs=1e-3)
+    assert GainSchedule(plant, (4,)).r_bar == GainSchedule(VEHICLE, (4,)).r_bar
     base = load_scenario('failure_at_hover')
     sc = base.with_overrides(failed_rotor=(4,), detection='detector', noise=True, seed=0,
                              duration=base.failure_time + 4.0)
