@@ -27,10 +27,17 @@ fault_tolerant:                    # after a failure: reduced-attitude LQR (pape
   rho: 0.0                         # -, eq. (add_constraints): opposite rotor off in the trim
   damping: 0.65                    # -, xi of eq. (acc_des) (paper sec. V)
   natural_frequency: 0.8           # rad/s, omega_n of eq. (acc_des) (paper sec. V)
+  vertical_damping: 0.8            # -, xi of eq. (acc_des) on z (0: damping, the paper's)
+  vertical_natural_frequency: 2.0  # rad/s, omega_n on z (0: natural_frequency, the paper's);
+                                   # stiffer than x-y: a thrust deficit of the spin-up or of a
+                                   # slow motor costs altitude as 1/omega_n^2 (docs/control.md)
   max_horizontal_acceleration: 3.0 # m/s^2, |a_xy,des| once spun up
+  max_correction_speed: 2.5        # m/s, the way back to a setpoint far away is flown at most
+                                   # this fast (0: eq. (acc_des) unlimited); the path's own
+                                   # velocity feed-forward is not limited
   spin_up_horizontal_acceleration: 0.0  # m/s^2, |a_xy,des| while |r| < fade_start (coast)
   max_vertical_acceleration: 4.0   # m/s^2
-  altitude_integral_gain: 0.2      # 1/s^3, integral of the altitude error (0: paper's PD)
+  altitude_integral_gain: 1.0      # 1/s^3, integral of the altitude error (0: paper's PD)
   altitude_integral_limit: 1.0     # m/s^2, the most it adds to eq. (acc_des)
   position_integral_gain: 0.0      # 1/s^3, the same on x and y (off: nothing needs it yet)
   position_integral_limit: 1.0     # m/s^2
@@ -40,6 +47,8 @@ fault_tolerant:                    # after a failure: reduced-attitude LQR (pape
   max_tilt: 0.6                    # rad, thrust is not raised for tilts beyond this
   second_input: true               # opposite rotor as a positive-only input during spin-up
   second_input_weight: 1.0         # 1/N^2, R of u2 while |r| <= fade_start
+  split_on_realised_thrust: true   # the pair's sum answers the opposite rotor's thrust as its
+                                   # motor realised it (ESC-fused estimate), not its command
   fade_start: 20.0                 # rad/s, |r| where u2 begins to fade out
   fade_end: 50.0                   # rad/s, |r| where u2 is gone
   schedule_points: 56              # trims + LQR gains over r
@@ -55,8 +64,9 @@ fault_tolerant:                    # after a failure: reduced-attitude LQR (pape
       r: [5.0, 1.0]
       thrust_lag: true             # realised u1, u2 (motor lag T_m) are design-model states
       q_lag: [0.0, 0.0]            # 1/N^2
-    robust_hold:                   # at the hold: the most damping over the inertia band
-      q: [1.0, 0.1, 50000.0, 50000.0]  # low rate weights, stiffer n (docs/control.md)
-      r: [5.0, 1.0]
+    robust_hold:                   # at the hold: the best worst-case decay over the band
+      q: [0.1, 0.01, 20000.0, 20000.0] # (inertia +-10 %, thrust +-5 %, lag 10-40 ms, delay 0-8
+      r: [1.0, 1.0]                #  ms; docs/control.md "Robustness")
       thrust_lag: true
       q_lag: [0.0, 0.0]
+      design_lag: 0.03             # s, T_m of the design model: slower than the file's 20 ms

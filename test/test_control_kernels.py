@@ -157,6 +157,39 @@ def test_fault_tolerant_trim_command_carries_the_weight(vehicle, small_schedule)
     assert st['r'] == tr.omega_body[2] and ctl.hold_acc is not None
 
 
+@pytest.mark.parametrize('realised', [True, False])
+def test_the_pair_answers_the_opposite_rotor_as_its_motor_realised_it(vehicle, small_schedule,
+                                                                      realised):
+    """At r_bar the positive-only opposite rotor is commanded off, but its motor is still
+    spinning down from a spin-up pulse (estimate 500 rad/s). With ``split_on_realised_thrust``
+    the pair's sum leaves room for the thrust it still makes: eq. (balance_constraint_hover)
+    holds with the realised opposite thrust. Without, the pair carries the whole weight and
+    the vehicle gets the opposite rotor's thrust on top."""
+    from dataclasses import replace
+    cfg, s = small_schedule
+    tr = _hover_trim(s)
+    ctl = FaultTolerantController(vehicle, (4,), replace(cfg, split_on_realised_thrust=realised),
+                                  schedule=s)
+    o = s.roles.opposite
+    speeds = list(tr.rotor_speeds)
+    speeds[o] = 500.0 * vehicle.rotor_spin[o]
+    ctl.reset(0.0, speeds)
+    quat = quat_from_two_vectors(tr.n, (0.0, 0.0, 1.0))
+    cmd = ctl.update(0.0, _hover_odom(quat, tr.omega_body), np.array([1.0, 2.0, 10.0]))
+    assert cmd[o] == 0.0                                    # commanded off at the hold
+    _, _, realised_thrust = ctl.rotors.wrench(speeds, tr.omega_body)
+    assert realised_thrust[o] > 0.05 * vehicle.weight
+    f = ctl.status['thrusts']
+    a, b = s.roles.adjacent
+    axis = s.lookup(tr.r).axis_dot
+    pair = axis[0] * f[a] + axis[1] * f[b]
+    opposite = axis[2] * realised_thrust[o]
+    if realised:
+        assert pair + opposite == pytest.approx(vehicle.weight, rel=1e-9)
+    else:
+        assert pair == pytest.approx(vehicle.weight, rel=1e-9)
+
+
 def _odom_arrays(odom):
     return (np.asarray(odom.pos_w, float), np.asarray(odom.vel_w, float),
             np.asarray(odom.quat_wxyz, float), np.asarray(odom.omega_b, float))

@@ -165,23 +165,32 @@ def _without(**changes):
 
 def test_the_hold_survives_a_gyro_clipped_at_2000_deg_s(flights):
     """The relaxed hover spins at 95 rad/s, the gyro reads 34.9: the law carries r on with
-    its yaw model. Trusting the clipped gyro (controller gyro_range 0) loses the hold."""
-    good = rb.fly(rb.Mismatch('nominal'), 4, 'hover', flights)
-    assert good.ok, good
+    its yaw model. Trusting the clipped gyro (controller gyro_range 0) the law believes it is
+    still spinning up: the opposite rotor stays on as a spin-up aid, the vehicle settles
+    7 rad/s short of r_bar and holds 0.4 m off (3.8 m with the paper's vertical loop)."""
+    _, good = rb.flight(rb.Mismatch('nominal'), 4, 'hover', flights, after=20.0)
+    r_bar = flights.schedules[(4,)].r_bar
     trusting = rb.Flights(controller_config=_without(gyro_range=0.0))
-    bad = rb.fly(rb.Mismatch('nominal'), 4, 'hover', trusting)
-    assert bad.final_error > 2.0, bad
+    _, bad = rb.flight(rb.Mismatch('nominal'), 4, 'hover', trusting, after=20.0)
+    opposite = flights.schedules[(4,)].roles.opposite
+    for res, r_off, w_opp, error in ((good, 1.0, 1.0, 0.05), (bad, 5.0, 50.0, 0.3)):
+        last = res.log[-1]
+        assert (abs(last[13] - r_bar) < r_off) == (res is good), (last[13], r_bar)
+        assert (abs(last[14 + opposite]) < w_opp) == (res is good), last[14:18]
+        e = np.linalg.norm(last[1:4] - res.setpoints[-1])
+        assert (e < error) == (res is good), e
 
 
 def test_the_altitude_integral_removes_a_thrust_deficit(flights):
     """Rotors 5 % weak: the integral (taken over from the nominal law) holds the altitude;
-    without it the vehicle sags by metres."""
+    without it the vehicle sits the deficit over omega_n,z^2 low (0.49 / 4 = 0.12 m; with
+    the paper's 0.8 rad/s on z it was 0.77 m)."""
     weak = rb.Mismatch('thrust -5%', thrust_scale=0.95)
     good = rb.fly(weak, 4, 'hover', flights)
-    assert good.ok and good.final_error < 0.1, good
+    assert good.ok and good.final_error < 0.02, good
     bad = rb.fly(weak, 4, 'hover', rb.Flights(
         controller_config=_without(altitude_integral_gain=0.0)))
-    assert bad.final_error > 1.0, bad
+    assert bad.final_error > 0.08, bad
 
 
 def test_the_integral_does_not_wind_up_in_the_fig5_step():
@@ -200,6 +209,60 @@ def test_the_hold_preset_keeps_the_hold_with_the_inertia_ratio_up(flights):
     assert good.ok, good
     bad = rb.fly(plant, 4, 'hover', rb.Flights(controller_config=_without(hover_preset=None)))
     assert bad.final_error > 1.0, bad
+
+
+LAG_40 = rb.Mismatch('motor lag 40 ms', motor_time_constant=0.04)
+
+
+def _loss(scenario, res):
+    """Return the largest altitude loss [m] below the setpoint after the failure."""
+    after = res.log[:, 0] >= scenario.failure_time
+    return float(np.max(res.setpoints[after, 2] - res.log[after, 3]))
+
+
+def _speed_after(scenario, res, t0):
+    """Return the largest horizontal speed [m/s] from ``t0`` s after the failure on."""
+    after = res.log[:, 0] >= scenario.failure_time + t0
+    return float(np.max(np.hypot(res.log[after, 4], res.log[after, 5])))
+
+
+@pytest.fixture(scope='module')
+def cruise_lag_40(flights):
+    """Rotor 4 fails at 5 m/s on a plant with 40 ms motors, 10 s flown, shipped controller."""
+    return rb.flight(LAG_40, 4, 'cruise', flights, after=10.0)
+
+
+def test_the_pair_answers_the_opposite_rotors_lagging_thrust(flights):
+    """In the spin-up the positive-only opposite rotor is pulsed; a 40 ms motor realises the
+    pulses late. The pair's sum, split on the realised (ESC-fused) opposite thrust, makes up
+    the difference: 0.04 m lost in the first 3 s against 0.21 m when it is split on the
+    command."""
+    good = _loss(*rb.flight(LAG_40, 4, 'cruise', flights, after=3.0))
+    bad = _loss(*rb.flight(LAG_40, 4, 'cruise', rb.Flights(
+        controller_config=_without(split_on_realised_thrust=False)), after=3.0))
+    assert good < 0.1 < 0.15 < bad, (good, bad)
+
+
+def test_the_vertical_loop_holds_the_altitude_through_the_way_back(cruise_lag_40):
+    """The paper's omega_n = 0.8 rad/s on z as well lets the thrust dips of slow motors cost
+    0.29 m; omega_n,z = 2 rad/s keeps the loss near 0.10 m."""
+    good = _loss(*cruise_lag_40)
+    bad = _loss(*rb.flight(LAG_40, 4, 'cruise', rb.Flights(controller_config=_without(
+        vertical_damping=0.0, vertical_natural_frequency=0.0)), after=10.0))
+    assert good < 0.2 and bad > 2.0 * good, (good, bad)
+
+
+def test_the_way_back_is_flown_at_the_correction_speed(flights, cruise_lag_40):
+    """The vehicle overshoots the failure point by 8-10 m. Unlimited, eq. (acc_des) flies back
+    at 3.6 m/s and the 40 ms motors cannot follow the tilt changes of the braking at full
+    spin (0.53 m lost); at most 2.5 m/s it loses 0.11 m."""
+    scenario, res = cruise_lag_40
+    limit = flights.controller_config.fault_tolerant.max_correction_speed
+    assert _speed_after(scenario, res, 3.0) <= limit
+    bad = rb.flight(LAG_40, 4, 'cruise', rb.Flights(
+        controller_config=_without(max_correction_speed=0.0)), after=10.0)
+    assert _speed_after(*bad, 3.0) > limit + 0.5
+    assert _loss(*bad) > 3.0 * _loss(scenario, res), (_loss(*bad), _loss(scenario, res))
 
 
 def test_the_take_over_carries_the_nominal_integral():
@@ -289,11 +352,12 @@ def test_the_controller_node_takes_the_esc_telemetry(engine):
 
 
 def test_the_law_predicts_over_a_known_odometry_latency():
-    """10 ms old odometry at 95 rad/s is 54 deg behind in yaw: the hover is lost (a crash).
-    Predicting over 5 ms of it (the controller's odometry_latency) holds the hover."""
-    plant = rb.Mismatch('latency 10 ms', odometry_latency=0.01)
+    """13 ms old odometry at 95 rad/s is 71 deg behind in yaw: the hover is lost (a crash;
+    10 ms is held since the hold's design lag of 30 ms). Predicting over 6.5 ms of it (the
+    controller's odometry_latency) holds the hover."""
+    plant = rb.Mismatch('latency 13 ms', odometry_latency=0.013)
     good = rb.fly(plant, 4, 'hover', rb.Flights(controller_config=_without(
-        odometry_latency=0.005)))
+        odometry_latency=0.0065)))
     assert good.ok, good
     bad = rb.fly(plant, 4, 'hover', rb.Flights())
     assert bad.loss > 5.0, bad

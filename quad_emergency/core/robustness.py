@@ -130,25 +130,31 @@ class Flights:
             raise ValueError('robustness flights fly with sensor noise on (sim noise: true)')
 
 
-def fly(mismatch, rotor, start, flights):
-    """Fly one rotor failure on the mismatched plant; return a :class:`CaseResult`.
+def flight(mismatch, rotor, start, flights, after=AFTER_FAILURE):
+    """Fly one rotor failure on the mismatched plant; return (Scenario, ScenarioResult).
 
     The scenarios are config/scenarios/failure_at_hover.yaml and failure_in_cruise.yaml with
-    the real detector, noise on, and :data:`AFTER_FAILURE` seconds after the failure.
+    the real detector, noise on, and ``after`` seconds [s] after the failure.
     """
     from .control import FlightController
     from .scenario import load_scenario, run_scenario
     name = {'hover': 'failure_at_hover', 'cruise': 'failure_in_cruise'}[start]
     base = load_scenario(name)
     scenario = base.with_overrides(failed_rotor=(rotor,), detection='detector', noise=True,
-                                   seed=flights.seed,
-                                   duration=base.failure_time + AFTER_FAILURE)
+                                   seed=flights.seed, duration=base.failure_time + after)
     controller = FlightController(flights.vehicle, flights.controller_config,
                                   schedules=flights.schedules)
     flights.schedules.update(controller.schedules)
     sim = mismatch.sim(flights.sim_config)
-    res = run_scenario(scenario, vehicle=flights.vehicle, sim_config=sim, controller=controller,
-                       plant_vehicle=mismatch.plant(flights.vehicle, rotor))
+    return scenario, run_scenario(scenario, vehicle=flights.vehicle, sim_config=sim,
+                                  controller=controller,
+                                  plant_vehicle=mismatch.plant(flights.vehicle, rotor))
+
+
+def fly(mismatch, rotor, start, flights):
+    """Fly one rotor failure for :data:`AFTER_FAILURE` s (:func:`flight`); return a
+    :class:`CaseResult`."""
+    scenario, res = flight(mismatch, rotor, start, flights)
     s = res.summary
     t = res.log[:, 0]
     after = t >= scenario.failure_time - 1e-9

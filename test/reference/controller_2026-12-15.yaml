@@ -25,10 +25,14 @@ fault_tolerant:                    # after a failure: reduced-attitude LQR (pape
   spin_up_horizontal_acceleration: 0.0  # m/s^2, |a_xy,des| while |r| < fade_start (coast)
   max_vertical_acceleration: 4.0   # m/s^2
   altitude_integral_gain: 0.0      # 1/s^3, integral of the altitude error (0: paper's PD)
+  vertical_damping: 0.0            # added 2026-12-22 (the law of then: the paper's xi, omega_n
+  vertical_natural_frequency: 0.0  # on z too, and no limit on the way back)
+  max_correction_speed: 0.0
   altitude_integral_limit: 1.0     # m/s^2
   max_tilt: 0.6                    # rad, thrust is not raised for tilts beyond this
   second_input: true               # opposite rotor as a positive-only input during spin-up
   second_input_weight: 1.0         # 1/N^2, R of u2 while |r| <= fade_start
+  split_on_realised_thrust: false  # added 2026-12-22 (on by default since): the law of then
   fade_start: 20.0                 # rad/s, |r| where u2 begins to fade out
   fade_end: 50.0                   # rad/s, |r| where u2 is gone
   schedule_points: 56              # trims + LQR gains over r

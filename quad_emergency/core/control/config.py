@@ -40,6 +40,8 @@ class LqrPreset:
     r : weights on (u1, u2) [1/N^2]
     thrust_lag : put the realised thrusts (motor lag T_m) into the design model as states
     q_lag : weights on the realised (u1, u2) when ``thrust_lag`` [1/N^2]
+    design_lag : [s] T_m of that design model; 0: the vehicle file's. A slower motor than
+        the file's buys delay margin (docs/control.md "Robustness")
     """
 
     name: str
@@ -47,13 +49,14 @@ class LqrPreset:
     r: tuple
     thrust_lag: bool = False
     q_lag: tuple = (0.0, 0.0)
+    design_lag: float = 0.0
 
 
 PAPER_PRESET = LqrPreset('paper', q=(10.0, 1.0, 20.0, 20.0), r=(5.0, 1.0), thrust_lag=False)
 LAG_AWARE_PRESET = LqrPreset('lag_aware', q=(10.0, 1.0, 2.0e4, 2.0e4), r=(5.0, 1.0),
                              thrust_lag=True)
-ROBUST_HOLD_PRESET = LqrPreset('robust_hold', q=(1.0, 0.1, 5.0e4, 5.0e4), r=(5.0, 1.0),
-                               thrust_lag=True)
+ROBUST_HOLD_PRESET = LqrPreset('robust_hold', q=(0.1, 0.01, 2.0e4, 2.0e4), r=(1.0, 1.0),
+                               thrust_lag=True, design_lag=0.03)
 
 
 @dataclass(frozen=True)
@@ -67,10 +70,13 @@ class FaultTolerantConfig:
     rho: float = 0.0                              # [-] eq. (add_constraints) of the trim
     damping: float = 0.65                         # [-] xi of eq. (acc_des)
     natural_frequency: float = 0.8                # [rad/s] omega_n of eq. (acc_des)
+    vertical_damping: float = 0.8                 # [-] xi on z (0: ``damping``)
+    vertical_natural_frequency: float = 2.0       # [rad/s] omega_n on z (0: the same)
     max_horizontal_acceleration: float = 3.0      # [m/s^2] |a_xy,des| at the relaxed hover
+    max_correction_speed: float = 2.5             # [m/s] way back to the setpoint (0: no limit)
     spin_up_horizontal_acceleration: float = 0.0  # [m/s^2] |a_xy,des| while |r| < fade_start
     max_vertical_acceleration: float = 4.0        # [m/s^2] |a_z,des|
-    altitude_integral_gain: float = 0.2           # [1/s^3] added to eq. (acc_des) on z
+    altitude_integral_gain: float = 1.0           # [1/s^3] added to eq. (acc_des) on z
     altitude_integral_limit: float = 1.0          # [m/s^2]
     position_integral_gain: float = 0.0           # [1/s^3] the same on x and y
     position_integral_limit: float = 1.0          # [m/s^2]
@@ -80,6 +86,7 @@ class FaultTolerantConfig:
     hold_attitude_in_spin_up: bool = True         # keep the take-over thrust direction
     second_input: bool = True                     # use the opposite rotor during spin-up
     second_input_weight: float = 1.0              # [1/N^2] R of u2 while |r| < fade_start
+    split_on_realised_thrust: bool = True         # the pair's sum from the opposite's estimate
     fade_start: float = 20.0                      # [rad/s] |r| where u2 starts fading out
     fade_end: float = 50.0                        # [rad/s] |r| where u2 is gone
     schedule_points: int = 56                     # trims + gains between r_min and r_max
@@ -118,8 +125,9 @@ _NOMINAL_VECTORS = ('position_gain', 'velocity_gain', 'integral_gain', 'attitude
 _NOMINAL_SCALARS = ('integral_limit', 'max_tilt', 'max_vertical_acceleration', 'min_thrust')
 _FT_POSITIVE = ('damping', 'natural_frequency', 'max_horizontal_acceleration',
                 'max_vertical_acceleration', 'max_tilt', 'second_input_weight', 'fade_end')
-_FT_NONNEGATIVE = ('rho', 'spin_up_horizontal_acceleration', 'altitude_integral_gain',
-                   'altitude_integral_limit', 'position_integral_gain',
+_FT_NONNEGATIVE = ('rho', 'vertical_damping', 'vertical_natural_frequency',
+                   'max_correction_speed', 'spin_up_horizontal_acceleration',
+                   'altitude_integral_gain', 'altitude_integral_limit', 'position_integral_gain',
                    'position_integral_limit', 'integral_band', 'odometry_latency',
                    'fade_start', 'min_thrust')
 
@@ -148,12 +156,13 @@ def _nominal(f):
 
 
 def _preset(f, name):
-    f.check_keys(('q', 'r'), ('thrust_lag', 'q_lag'))
+    f.check_keys(('q', 'r'), ('thrust_lag', 'q_lag', 'design_lag'))
     q = f.vector('q', 4, nonnegative=True)
     r = f.vector('r', 2, positive=True)
     lag = _bool(f, 'thrust_lag', False)
     q_lag = f.vector('q_lag', 2, (0.0, 0.0), nonnegative=True)
-    return LqrPreset(name, q=q, r=r, thrust_lag=lag, q_lag=q_lag)
+    design_lag = f.real('design_lag', 0.0, nonnegative=True)
+    return LqrPreset(name, q=q, r=r, thrust_lag=lag, q_lag=q_lag, design_lag=design_lag)
 
 
 def _fault_tolerant(f):
@@ -161,6 +170,7 @@ def _fault_tolerant(f):
     known = _FT_POSITIVE + _FT_NONNEGATIVE + ('preset', 'hover_preset', 'hover_blend_end',
                                               'presets', 'second_input',
                                               'hold_attitude_in_spin_up',
+                                              'split_on_realised_thrust',
                                               'schedule_points', 'schedule_span')
     f.check_keys((), known)
     kw = {k: f.real(k, getattr(d, k), positive=True) for k in _FT_POSITIVE}
@@ -168,6 +178,8 @@ def _fault_tolerant(f):
     kw['second_input'] = _bool(f, 'second_input', d.second_input)
     kw['hold_attitude_in_spin_up'] = _bool(f, 'hold_attitude_in_spin_up',
                                            d.hold_attitude_in_spin_up)
+    kw['split_on_realised_thrust'] = _bool(f, 'split_on_realised_thrust',
+                                           d.split_on_realised_thrust)
     points = f.real('schedule_points', d.schedule_points)
     if points != int(points) or points < 2:
         f.fail('schedule_points', f'expected an integer >= 2, got {points!r}')

@@ -4,7 +4,9 @@ Paper sec. III-B and V, extended to the spin-up from ordinary flight (docs/contr
 
 * **Position loop**, eq. (acc_des) (with the paper's typo corrected: the second term is
   ``omega_n^2`` times the position error), ``a_des = -2 xi omega_n e_v - omega_n^2 e_d``
-  (+ a small altitude integral), limited in norm; then eq. (n_des):
+  (+ an altitude integral), limited in norm. Beyond the paper: z has its own, stiffer
+  ``xi``, ``omega_n`` (``vertical_*``), and far from the setpoint the correction velocity
+  ``(omega_n / 2 xi) e_d`` is held to ``max_correction_speed`` horizontally; then eq. (n_des):
   ``n_w,des = (a_des - g) / |a_des - g|`` and the thrust along ``n_bar``
   ``T = m (a_des,z + g) / n_w,z`` (eq. (weight_balance) with the tilt compensated).
 * **Reduced attitude**, eq. (reduced_atti): ``zeta = (p, q, n_x, n_y)`` with
@@ -16,7 +18,9 @@ Paper sec. III-B and V, extended to the spin-up from ordinary flight (docs/contr
   ``R_2 / w(r)^2`` with ``w`` fading from 1 at ``|r| = fade_start`` to 0 at ``fade_end``.
 * **Allocation**: ``u1`` is the adjacent pair's thrust difference, ``u2`` the opposite rotor's
   thrust; the pair's sum follows from ``T`` (eq. (balance_constraint_hover),
-  :func:`~quad_emergency.core.kernels.fault_tolerant.split_thrust`); each thrust is turned into
+  :func:`~quad_emergency.core.kernels.fault_tolerant.split_thrust`) and the opposite rotor's
+  thrust as its motor has realised it (the ESC-fused estimate; ``split_on_realised_thrust``),
+  not as commanded; each thrust is turned into
   a rotor speed by inverting eq. (prop_f) at the measured yaw rate.
 
 The law itself is compiled, :func:`quad_emergency.core.kernels.fault_tolerant.update` (the one
@@ -108,6 +112,7 @@ class GainSchedule:
                 f'hover_preset {self.hover_preset.name!r} and preset {self.preset.name!r} must '
                 f'agree on thrust_lag (the schedule interpolates gains of one state vector)')
         self.roles = roles = failure_roles(failed_rotors)
+        self.file_lag = vehicle.motor_time_constant
         vehicle = hub_centred(vehicle)
         model = QuadrotorModel(vehicle)
         self.hover = relaxed_hover_trim(vehicle, roles, config.rho, model=model)
@@ -137,8 +142,8 @@ class GainSchedule:
             else:
                 u2 = self.preset.r[1]
             self.models.append(lin)
-            self.designs.append(design(lin, roles, self.preset_at(tr.r),
-                                       vehicle.motor_time_constant, u2))
+            preset = self.preset_at(tr.r)
+            self.designs.append(design(lin, roles, preset, self.design_lag(preset), u2))
         self.table = _law.pack_schedule(
             [d.k for d in self.designs],
             [[t.omega_body[0], t.omega_body[1], t.n[0], t.n[1]] for t in trims],
@@ -170,8 +175,13 @@ class GainSchedule:
         def mix(u, v):
             return tuple(float(p ** (1.0 - w) * q ** w) if p > 0.0 and q > 0.0 else
                          (1.0 - w) * p + w * q for p, q in zip(u, v))
+        lag, = mix((self.design_lag(a),), (self.design_lag(b),))
         return replace(a, name=f'{a.name}~{b.name}', q=mix(a.q, b.q), r=mix(a.r, b.r),
-                       q_lag=mix(a.q_lag, b.q_lag))
+                       q_lag=mix(a.q_lag, b.q_lag), design_lag=lag)
+
+    def design_lag(self, preset):
+        """Return the motor lag T_m [s] ``preset`` is designed for (the file's if it says 0)."""
+        return preset.design_lag or self.file_lag
 
     def design_model(self, lin, r):
         """Return the linearisation ``lin`` at yaw rate ``r`` as the design sees it.

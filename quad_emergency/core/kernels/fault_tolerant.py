@@ -51,7 +51,11 @@ XY_LIMIT = 20      # horizontal position integral limit [m/s^2]
 I_BAND = 21        # |error| [m] per axis within which the integrals run (anti-windup)
 R_BAR = 22         # yaw rate of the relaxed hover [rad/s]
 LATENCY = 23       # [s] odometry latency the law predicts the state over (0: none)
-SIZE = 24
+SPLIT_REALISED = 24  # 1: the pair's sum answers the opposite rotor's estimated thrust
+V_CORR = 25        # [m/s] limit on the horizontal speed of the position correction (inf: none)
+NAT_FREQ_Z = 26    # omega_n of eq. (acc_des) on the vertical axis [rad/s]
+DAMPING_Z = 27     # xi of eq. (acc_des) on the vertical axis [-]
+SIZE = 28
 
 # schedule table columns
 MAX_STATES = 6
@@ -120,6 +124,11 @@ def pack_config(config, schedule, gyro_range=0.0):
     cfg[I_BAND] = config.integral_band
     cfg[R_BAR] = schedule.r_bar
     cfg[LATENCY] = config.odometry_latency
+    cfg[SPLIT_REALISED] = float(config.split_on_realised_thrust)
+    v = config.max_correction_speed
+    cfg[V_CORR] = v if v > 0.0 else math.inf
+    cfg[NAT_FREQ_Z] = config.vertical_natural_frequency or config.natural_frequency
+    cfg[DAMPING_Z] = config.vertical_damping or config.damping
     return cfg
 
 
@@ -345,10 +354,19 @@ def update(vp, cfg, table, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, se
     wn, xi = cfg[NAT_FREQ], cfg[DAMPING]
     c_v = -2.0 * xi * wn
     c_p = wn * wn
-    acc_x = c_v * (vel_w[0] - velocity_w[0]) - c_p * (pos_w[0] - setpoint_w[0])
-    acc_y = c_v * (vel_w[1] - velocity_w[1]) - c_p * (pos_w[1] - setpoint_w[1])
+    e_x, e_y = pos_w[0] - setpoint_w[0], pos_w[1] - setpoint_w[1]
+    acc_x = c_v * (vel_w[0] - velocity_w[0]) - c_p * e_x
+    acc_y = c_v * (vel_w[1] - velocity_w[1]) - c_p * e_y
+    # eq. (acc_des) is c_v (v - v_ff - v_c) with the correction velocity v_c = (c_p / c_v) e;
+    # far from the setpoint |v_c,xy| is held to V_CORR (the way back is flown at that speed)
+    v_c = c_p / -c_v * math.hypot(e_x, e_y)
+    if v_c > cfg[V_CORR]:
+        s = cfg[V_CORR] / v_c
+        acc_x = c_v * (vel_w[0] - velocity_w[0]) - c_p * s * e_x
+        acc_y = c_v * (vel_w[1] - velocity_w[1]) - c_p * s * e_y
     err_z = pos_w[2] - setpoint_w[2]
-    acc_z = c_v * (vel_w[2] - velocity_w[2]) - c_p * err_z
+    wn, xi = cfg[NAT_FREQ_Z], cfg[DAMPING_Z]
+    acc_z = -2.0 * xi * wn * (vel_w[2] - velocity_w[2]) - wn * wn * err_z
     band = cfg[I_BAND]
     acc_z -= integral(state, Z_INTEGRAL, err_z, velocity_w[2], dt, cfg[Z_GAIN], cfg[Z_LIMIT],
                       band)
@@ -409,7 +427,15 @@ def update(vp, cfg, table, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, se
     f_lo = cfg[MIN_THRUST]
     f_hi = min(max_thrust(vp, a, vmax, r, uxy[a]), max_thrust(vp, b, vmax, r, uxy[b]))
     diff = min(max(sp[SCH_DIFF] + u1, f_lo - f_hi), f_hi - f_lo)
-    f_a, f_b = split_thrust(total, diff, f_opp, sp[SCH_AXIS], sp[SCH_AXIS + 1],
+    f_split = f_opp
+    if o >= 0 and cfg[SPLIT_REALISED] != 0.0:
+        # the opposite rotor's thrust as its motor has realised it (the estimate, ESC-fused),
+        # not as commanded: its motor lags, the pair makes up the difference
+        if cfg[LAG] == 0.0:
+            wrench(vp, motor[_motor.SPEEDS:_motor.SPEEDS + 4], r, vx_b, vy_b, np.ones(4),
+                   f_est)
+        f_split = f_est[6 + o]
+    f_a, f_b = split_thrust(total, diff, f_split, sp[SCH_AXIS], sp[SCH_AXIS + 1],
                             sp[SCH_AXIS + 2])
     shift = max(0.0, f_lo - min(f_a, f_b)) - max(0.0, max(f_a, f_b) - f_hi)
     f_a += shift                                            # keep the difference
