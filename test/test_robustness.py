@@ -326,14 +326,18 @@ def test_the_goals_of_a_case():
 
 def test_the_linear_multi_model_check_of_the_shipped_gains():
     """Every perturbed plant of the band is stable along the whole r schedule, and the
-    nominal hold decays at least 4 omega_n (the position loop stays the slow one)."""
-    rows = {name: (worst, hover) for name, worst, _, hover in rb.linear_check()}
+    nominal hold decays at least 4 omega_n (the position loop stays the slow one). At the
+    hold every plant stays stable with 8 ms of dead time on the inputs (the design for a
+    30 ms motor; the 20 ms design was unstable there with Ixx, Iyy +10 % and a 40 ms motor)."""
+    rows = {name: (worst, hover, delayed) for name, worst, _, hover, delayed in
+            rb.linear_check()}
     assert rows['nominal'][1] >= 4 * 0.8
-    for name, (worst, hover) in rows.items():
+    for name, (worst, hover, delayed) in rows.items():
         if math.isnan(worst):
             assert 'I -10% -10% +10%' in name          # Ixx + Iyy < Izz: no rigid body
             continue
         assert worst > 0.0 and hover > 0.5, (name, worst, hover)
+        assert min(delayed) > 0.3, (name, delayed)
 
 
 @pytest.mark.parametrize('engine', ['bus', 'compiled'])

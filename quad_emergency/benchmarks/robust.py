@@ -84,8 +84,11 @@ def run(quick=False):
     flown = len(band) + len(corner_results) + len(worst_results)
     n_band_ok = sum(r.ok for r in band)
     n_corner_ok = sum(r.ok for r in corner_results + worst_results)
-    lin_rows = [(n, '-' if math.isnan(w) else f'{w:.2f}', '-' if math.isnan(a) else f'{a:.1f}',
-                 '-' if math.isnan(h) else f'{h:.2f}') for n, w, a, h in linear]
+
+    def rate(x, fmt='.2f'):
+        return '-' if math.isnan(x) else format(x, fmt)
+    lin_rows = [(n, rate(w), rate(a, '.1f'), rate(h), *(rate(x) for x in delayed))
+                for n, w, a, h, delayed in linear]
     lines = [
         'Every flight: config/scenarios/failure_at_hover.yaml or failure_in_cruise.yaml (5 m/s '
         'along +x), the failed rotor as listed, the real detector (no oracle), sensor noise on '
@@ -116,9 +119,14 @@ def run(quick=False):
         'Slowest closed-loop decay rate (1/s, min of -Re of the eigenvalues) of the shipped '
         'gains on each perturbed plant, trimmed and linearised at every node of the r '
         'schedule with its own inertia, thrust and motor lag (`robustness.linear_check`); '
-        '"-": no rigid body has that inertia (Ixx + Iyy < Izz).',
+        'at r_bar also with a dead time on both inputs: the band\'s '
+        f'{rb.CHECK_DELAYS[0] * 1e3:g} ms odometry latency, and that plus the loop\'s own '
+        f'{(rb.CHECK_DELAYS[1] - rb.CHECK_DELAYS[0]) * 1e3:g} ms (the 500 Hz hold, the ESC '
+        'telemetry a period old), third-order Pade; "-": no rigid body has that inertia '
+        '(Ixx + Iyy < Izz).',
         '',
-        md_table(('plant', 'slowest over the schedule 1/s', 'at r rad/s', 'at r_bar 1/s'),
+        md_table(('plant', 'slowest over the schedule 1/s', 'at r rad/s', 'at r_bar 1/s',
+                  *(f'at r_bar, {d * 1e3:g} ms delay 1/s' for d in rb.CHECK_DELAYS)),
                  lin_rows),
     ]
     return '\n'.join(lines) + '\n'

@@ -38,6 +38,9 @@ THRUST_BAND = 0.05         # [-] collective
 COM_BAND = 0.01            # [m] towards / away from the failed rotor
 LAG_BAND = (0.010, 0.040)  # [s] motor time constant (vehicle file: 0.02)
 LATENCY_BAND = 0.005       # [s] odometry latency
+#: [s] input delays of the linear check at the hold: the band's latency, and that plus the
+#: loop's own 3 ms (500 Hz hold of the command, ESC telemetry fused a period old)
+CHECK_DELAYS = (LATENCY_BAND, LATENCY_BAND + 0.003)
 
 
 @dataclass(frozen=True)
@@ -251,7 +254,7 @@ def margin(make, values, flights, rotor=4, starts=STARTS):
 
 
 def linear_check(vehicle=None, config=None, rotor=4, inertia=INERTIA_BAND, lags=LAG_BAND,
-                 thrust=THRUST_BAND):
+                 thrust=THRUST_BAND, delays=CHECK_DELAYS):
     """Closed-loop poles of the shipped gains on perturbed plants, over the r schedule.
 
     For every node of the gain schedule (the nominal K and trim), the perturbed vehicle (each
@@ -260,7 +263,8 @@ def linear_check(vehicle=None, config=None, rotor=4, inertia=INERTIA_BAND, lags=
     (:func:`~.control.linearize.quasi_trim`), linearised with its own lag, and closed with the
     nominal gain. Returns a list of (name, slowest decay rate [1/s] over the schedule
     (negative: unstable), r [rad/s] where it is slowest, slowest rate at the relaxed hover's
-    node r_bar); NaN for a corner no rigid body has
+    node r_bar, the rates at r_bar with each of ``delays`` [s] on both inputs (a tuple;
+    third-order Pade, :func:`_slowest`)); NaN for a corner no rigid body has
     (the inertia's triangle inequality, e.g. Ixx, Iyy -10 % with Izz +10 %).
     """
     from .control import load_controller_config
@@ -295,10 +299,10 @@ def linear_check(vehicle=None, config=None, rotor=4, inertia=INERTIA_BAND, lags=
                             motor_time_constant=tc,
                             lift_coefficient=vehicle.lift_coefficient * kt)
         except VehicleFileError:             # e.g. Ixx + Iyy < Izz: no rigid body has it
-            out.append((name, math.nan, math.nan, math.nan))
+            out.append((name, math.nan, math.nan, math.nan, (math.nan,) * len(delays)))
             continue
         model = QuadrotorModel(plant)
-        worst, at, hover = math.inf, math.nan, math.nan
+        worst, at, hover, delayed = math.inf, math.nan, math.nan, (math.nan,) * len(delays)
         i_bar = int(np.argmin(np.abs(sched.r_grid - sched.r_bar)))
         for j, tr in enumerate(sched.trims):
             guess = (tr.omega_body[0], tr.omega_body[1], abs(tr.rotor_speeds[roles.adjacent[0]]))
@@ -307,26 +311,39 @@ def linear_check(vehicle=None, config=None, rotor=4, inertia=INERTIA_BAND, lags=
             except ControlDesignError:           # no trim of this plant at r: unstable
                 worst, at = -math.inf, tr.r
                 if j == i_bar:
-                    hover = -math.inf
+                    hover, delayed = -math.inf, (-math.inf,) * len(delays)
                 continue
             lin = linearize(plant, roles, ptr, model=model)
             lin = sched.design_model(lin, tr.r)
-            rate = _slowest(lin, sched.designs[j].k, tc, sched.preset.thrust_lag)
+            k = sched.designs[j].k
+            rate = _slowest(lin, k, tc, sched.preset.thrust_lag)
             if j == i_bar:
                 hover = rate
+                delayed = tuple(_slowest(lin, k, tc, sched.preset.thrust_lag, d)
+                                for d in delays)
             if rate < worst:
                 worst, at = rate, tr.r
-        out.append((name, worst, at, hover))
+        out.append((name, worst, at, hover, delayed))
     return out
 
 
-def _slowest(lin, k, time_constant, thrust_lag):
-    """Return min(-Re(eig)) of the plant ``lin`` closed with gain ``k`` (lag states if any)."""
+def _slowest(lin, k, time_constant, thrust_lag, delay=0.0):
+    """Return min(-Re(eig)) of the plant ``lin`` closed with gain ``k`` (lag states if any).
+
+    ``delay`` [s] > 0 puts a dead time on both inputs (third-order Pade approximation).
+    """
+    import control
     if thrust_lag:
-        a6, b6 = lin.with_thrust_lag(time_constant)
-        a_cl = a6 - b6 @ k
+        a, b = lin.with_thrust_lag(time_constant)
     else:
-        a_cl = lin.a - (lin.b + 0.0) @ k
+        a, b = lin.a, lin.b + 0.0
+    if delay > 0.0:
+        n = a.shape[0]
+        pade = control.ss(control.tf(*control.pade(delay, 3)))
+        plant = control.ss(a, b, np.eye(n), np.zeros((n, 2))) * control.append(pade, pade)
+        a_cl = control.feedback(plant, control.ss([], [], [], k)).A
+    else:
+        a_cl = a - b @ k
     return float(np.min(-np.linalg.eigvals(a_cl).real))
 
 
