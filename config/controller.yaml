@@ -27,17 +27,17 @@ fault_tolerant:                    # after a failure: reduced-attitude LQR (pape
   rho: 0.0                         # -, eq. (add_constraints): opposite rotor off in the trim
   damping: 0.65                    # -, xi of eq. (acc_des) (paper sec. V)
   natural_frequency: 0.8           # rad/s, omega_n of eq. (acc_des) (paper sec. V)
-  vertical_damping: 0.8            # -, xi of eq. (acc_des) on z (0: damping, the paper's)
-  vertical_natural_frequency: 2.0  # rad/s, omega_n on z (0: natural_frequency, the paper's);
-                                   # stiffer than x-y: a thrust deficit of the spin-up or of a
-                                   # slow motor costs altitude as 1/omega_n^2 (docs/control.md)
+  vertical_damping: 0.0            # -, xi of eq. (acc_des) on z (0: damping, the paper's)
+  vertical_natural_frequency: 0.0  # rad/s, omega_n on z (0: natural_frequency, the paper's);
+                                   # 2 rad/s halves the robustness table's losses but lands
+                                   # fewer campaign missions (docs/control.md "Robustness")
   max_horizontal_acceleration: 3.0 # m/s^2, |a_xy,des| once spun up
   max_correction_speed: 2.5        # m/s, the way back to a setpoint far away is flown at most
                                    # this fast (0: eq. (acc_des) unlimited); the path's own
                                    # velocity feed-forward is not limited
   spin_up_horizontal_acceleration: 0.0  # m/s^2, |a_xy,des| while |r| < fade_start (coast)
   max_vertical_acceleration: 4.0   # m/s^2
-  altitude_integral_gain: 1.0      # 1/s^3, integral of the altitude error (0: paper's PD)
+  altitude_integral_gain: 0.2      # 1/s^3, integral of the altitude error (0: paper's PD)
   altitude_integral_limit: 1.0     # m/s^2, the most it adds to eq. (acc_des)
   position_integral_gain: 0.0      # 1/s^3, the same on x and y (off: nothing needs it yet)
   position_integral_limit: 1.0     # m/s^2

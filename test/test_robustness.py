@@ -167,7 +167,7 @@ def test_the_hold_survives_a_gyro_clipped_at_2000_deg_s(flights):
     """The relaxed hover spins at 95 rad/s, the gyro reads 34.9: the law carries r on with
     its yaw model. Trusting the clipped gyro (controller gyro_range 0) the law believes it is
     still spinning up: the opposite rotor stays on as a spin-up aid, the vehicle settles
-    7 rad/s short of r_bar and holds 0.4 m off (3.8 m with the paper's vertical loop)."""
+    7 rad/s short of r_bar and holds 3.8 m off (0.4 m with a stiffer vertical loop)."""
     _, good = rb.flight(rb.Mismatch('nominal'), 4, 'hover', flights, after=20.0)
     r_bar = flights.schedules[(4,)].r_bar
     trusting = rb.Flights(controller_config=_without(gyro_range=0.0))
@@ -183,14 +183,13 @@ def test_the_hold_survives_a_gyro_clipped_at_2000_deg_s(flights):
 
 def test_the_altitude_integral_removes_a_thrust_deficit(flights):
     """Rotors 5 % weak: the integral (taken over from the nominal law) holds the altitude;
-    without it the vehicle sits the deficit over omega_n,z^2 low (0.49 / 4 = 0.12 m; with
-    the paper's 0.8 rad/s on z it was 0.77 m)."""
+    without it the vehicle sags by metres (2.2 m)."""
     weak = rb.Mismatch('thrust -5%', thrust_scale=0.95)
     good = rb.fly(weak, 4, 'hover', flights)
-    assert good.ok and good.final_error < 0.02, good
+    assert good.ok and good.final_error < 0.1, good
     bad = rb.fly(weak, 4, 'hover', rb.Flights(
         controller_config=_without(altitude_integral_gain=0.0)))
-    assert bad.final_error > 0.08, bad
+    assert bad.final_error > 1.0, bad
 
 
 def test_the_integral_does_not_wind_up_in_the_fig5_step():
@@ -235,34 +234,36 @@ def cruise_lag_40(flights):
 def test_the_pair_answers_the_opposite_rotors_lagging_thrust(flights):
     """In the spin-up the positive-only opposite rotor is pulsed; a 40 ms motor realises the
     pulses late. The pair's sum, split on the realised (ESC-fused) opposite thrust, makes up
-    the difference: 0.04 m lost in the first 3 s against 0.21 m when it is split on the
+    the difference: 0.12 m lost in the first 3 s against 0.69 m when it is split on the
     command."""
     good = _loss(*rb.flight(LAG_40, 4, 'cruise', flights, after=3.0))
     bad = _loss(*rb.flight(LAG_40, 4, 'cruise', rb.Flights(
         controller_config=_without(split_on_realised_thrust=False)), after=3.0))
-    assert good < 0.1 < 0.15 < bad, (good, bad)
+    assert good < 0.2 < 0.4 < bad, (good, bad)
 
 
-def test_the_vertical_loop_holds_the_altitude_through_the_way_back(cruise_lag_40):
-    """The paper's omega_n = 0.8 rad/s on z as well lets the thrust dips of slow motors cost
-    0.29 m; omega_n,z = 2 rad/s keeps the loss near 0.10 m."""
-    good = _loss(*cruise_lag_40)
-    bad = _loss(*rb.flight(LAG_40, 4, 'cruise', rb.Flights(controller_config=_without(
-        vertical_damping=0.0, vertical_natural_frequency=0.0)), after=10.0))
+def test_a_stiffer_vertical_loop_holds_the_altitude_through_the_way_back(cruise_lag_40):
+    """The option (not shipped: it lands fewer campaign missions, docs/control.md): with the
+    paper's omega_n = 0.8 rad/s on z the thrust dips of slow motors cost 0.27 m; with
+    omega_n,z = 2 rad/s, xi 0.8 and the integral at 1 1/s^3 the loss is 0.10 m."""
+    bad = _loss(*cruise_lag_40)
+    good = _loss(*rb.flight(LAG_40, 4, 'cruise', rb.Flights(controller_config=_without(
+        vertical_damping=0.8, vertical_natural_frequency=2.0, altitude_integral_gain=1.0)),
+        after=10.0))
     assert good < 0.2 and bad > 2.0 * good, (good, bad)
 
 
 def test_the_way_back_is_flown_at_the_correction_speed(flights, cruise_lag_40):
     """The vehicle overshoots the failure point by 8-10 m. Unlimited, eq. (acc_des) flies back
     at 3.6 m/s and the 40 ms motors cannot follow the tilt changes of the braking at full
-    spin (0.53 m lost); at most 2.5 m/s it loses 0.11 m."""
+    spin (0.66 m lost); at most 2.5 m/s it loses 0.27 m."""
     scenario, res = cruise_lag_40
     limit = flights.controller_config.fault_tolerant.max_correction_speed
     assert _speed_after(scenario, res, 3.0) <= limit
     bad = rb.flight(LAG_40, 4, 'cruise', rb.Flights(
         controller_config=_without(max_correction_speed=0.0)), after=10.0)
     assert _speed_after(*bad, 3.0) > limit + 0.5
-    assert _loss(*bad) > 3.0 * _loss(scenario, res), (_loss(*bad), _loss(scenario, res))
+    assert _loss(*bad) > 2.0 * _loss(scenario, res), (_loss(*bad), _loss(scenario, res))
 
 
 def test_the_take_over_carries_the_nominal_integral():

@@ -70,13 +70,13 @@ class FaultTolerantConfig:
     rho: float = 0.0                              # [-] eq. (add_constraints) of the trim
     damping: float = 0.65                         # [-] xi of eq. (acc_des)
     natural_frequency: float = 0.8                # [rad/s] omega_n of eq. (acc_des)
-    vertical_damping: float = 0.8                 # [-] xi on z (0: ``damping``)
-    vertical_natural_frequency: float = 2.0       # [rad/s] omega_n on z (0: the same)
+    vertical_damping: float = 0.0                 # [-] xi on z (0: ``damping``)
+    vertical_natural_frequency: float = 0.0       # [rad/s] omega_n on z (0: the same)
     max_horizontal_acceleration: float = 3.0      # [m/s^2] |a_xy,des| at the relaxed hover
     max_correction_speed: float = 2.5             # [m/s] way back to the setpoint (0: no limit)
     spin_up_horizontal_acceleration: float = 0.0  # [m/s^2] |a_xy,des| while |r| < fade_start
     max_vertical_acceleration: float = 4.0        # [m/s^2] |a_z,des|
-    altitude_integral_gain: float = 1.0           # [1/s^3] added to eq. (acc_des) on z
+    altitude_integral_gain: float = 0.2           # [1/s^3] added to eq. (acc_des) on z
     altitude_integral_limit: float = 1.0          # [m/s^2]
     position_integral_gain: float = 0.0           # [1/s^3] the same on x and y
     position_integral_limit: float = 1.0          # [m/s^2]
