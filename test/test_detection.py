@@ -640,7 +640,9 @@ def test_a_clipped_gyro_pauses_the_monitor_without_a_declaration(vehicle, contro
     # the commands are still taken by the motor model: skipping them let its queue grow
     # without end, and the compiled loop fell from 500x to 4x real time in 30 s
     assert det._motor.queue.shape[0] <= 16
-    assert det.clipped_spans == 0 and det.gaps == 0   # still clipping: no span ended yet
+    # still clipping at the end; a span may have ended where r crossed the clip threshold
+    # in the noise (0.98 of the range, about 20 ms of samples on either side of it)
+    assert det.clipped_spans <= 1 and det.gaps == 0
 
 
 @pytest.mark.parametrize('plant, changes, declared', [
