@@ -4,9 +4,10 @@ Paper sec. III-B and V, extended to the spin-up from ordinary flight (docs/contr
 
 * **Position loop**, eq. (acc_des) (with the paper's typo corrected: the second term is
   ``omega_n^2`` times the position error), ``a_des = -2 xi omega_n e_v - omega_n^2 e_d``
-  (+ an altitude integral), limited in norm. Beyond the paper: z has its own, stiffer
-  ``xi``, ``omega_n`` (``vertical_*``), and far from the setpoint the correction velocity
-  ``(omega_n / 2 xi) e_d`` is held to ``max_correction_speed`` horizontally; then eq. (n_des):
+  (+ an altitude integral), limited in norm. Beyond the paper: z may have its own ``xi``,
+  ``omega_n`` (``vertical_*``; off by default, the paper's), and far from the setpoint the
+  correction velocity ``(omega_n / 2 xi) e_d`` is held to ``max_correction_speed``
+  horizontally; then eq. (n_des):
   ``n_w,des = (a_des - g) / |a_des - g|`` and the thrust along ``n_bar``
   ``T = m (a_des,z + g) / n_w,z`` (eq. (weight_balance) with the tilt compensated).
 * **Reduced attitude**, eq. (reduced_atti): ``zeta = (p, q, n_x, n_y)`` with

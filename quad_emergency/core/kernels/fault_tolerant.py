@@ -355,15 +355,12 @@ def update(vp, cfg, table, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, se
     c_v = -2.0 * xi * wn
     c_p = wn * wn
     e_x, e_y = pos_w[0] - setpoint_w[0], pos_w[1] - setpoint_w[1]
-    acc_x = c_v * (vel_w[0] - velocity_w[0]) - c_p * e_x
-    acc_y = c_v * (vel_w[1] - velocity_w[1]) - c_p * e_y
     # eq. (acc_des) is c_v (v - v_ff - v_c) with the correction velocity v_c = (c_p / c_v) e;
     # far from the setpoint |v_c,xy| is held to V_CORR (the way back is flown at that speed)
     v_c = c_p / -c_v * math.hypot(e_x, e_y)
-    if v_c > cfg[V_CORR]:
-        s = cfg[V_CORR] / v_c
-        acc_x = c_v * (vel_w[0] - velocity_w[0]) - c_p * s * e_x
-        acc_y = c_v * (vel_w[1] - velocity_w[1]) - c_p * s * e_y
+    k_p = c_p * (cfg[V_CORR] / v_c) if v_c > cfg[V_CORR] else c_p
+    acc_x = c_v * (vel_w[0] - velocity_w[0]) - k_p * e_x
+    acc_y = c_v * (vel_w[1] - velocity_w[1]) - k_p * e_y
     err_z = pos_w[2] - setpoint_w[2]
     wn, xi = cfg[NAT_FREQ_Z], cfg[DAMPING_Z]
     acc_z = -2.0 * xi * wn * (vel_w[2] - velocity_w[2]) - wn * wn * err_z
