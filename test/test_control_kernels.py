@@ -216,10 +216,11 @@ def test_compiled_laws_equal_their_python_functions(vehicle, small_schedule):
             t = 0.002 * k
             cmd_n, diag_n = np.empty(4), np.empty(nk.DIAG_SIZE)
             fn(nk.update)(nom.vp, nom.cfg, nom.state, nom.motor.state, t, *_odom_arrays(odom),
-                          sp, vff, aff, cmd_n, diag_n)
+                          sp, vff, aff, cmd_n, diag_n, np.empty(nk.WORK_SIZE))
             cmd_f, diag_f = np.empty(4), np.empty(ft.DIAG_SIZE)
             fn(ft.update)(law.vp, law.cfg, s.table, law.state, law.motor.state, t,
-                          *_odom_arrays(odom), sp, vff, cmd_f, diag_f)
+                          *_odom_arrays(odom), sp, vff, cmd_f, diag_f,
+                          np.empty(ft.WORK_SIZE))
             out.append(np.concatenate([cmd_n, diag_n, cmd_f, diag_f, nom.state, law.state]))
         runs[name] = np.array(out)
     np.testing.assert_allclose(runs['jit'], runs['python'], rtol=1e-12, atol=1e-12)
@@ -229,9 +230,10 @@ def test_compiled_laws_equal_their_python_functions(vehicle, small_schedule):
 def _run_law_in_a_compiled_loop(vp, cfg, table, state, motor, steps, pos_w, vel_w, quat_wxyz,
                                 omega_b, setpoint_w, velocity_w, cmd, diag):
     """Call the fault-tolerant law ``steps`` times at 500 Hz without returning to Python."""
+    work = np.empty(ft.WORK_SIZE)
     for k in range(steps):
         ft.update(vp, cfg, table, state, motor, 0.002 * k, pos_w, vel_w, quat_wxyz, omega_b,
-                  setpoint_w, velocity_w, cmd, diag)
+                  setpoint_w, velocity_w, cmd, diag, work)
 
 
 def test_law_is_callable_from_compiled_code(vehicle, small_schedule):

@@ -147,6 +147,21 @@ def test_whitened_residual_is_chi2_under_white_sensor_noise(vehicle):
     assert chis.var(axis=0) == pytest.approx(2 * dof, rel=0.2)
 
 
+def test_detectors_of_one_configuration_share_its_design_and_nothing_else(vehicle):
+    """The filters and thresholds are built once per configuration (a campaign's runs)."""
+    a, b = RotorFailureDetector(vehicle), RotorFailureDetector(vehicle)
+    assert a.bank is b.bank and a.templates is b.templates and a.thresholds is b.thresholds
+    assert a._fw is not b._fw                     # each detector's state is its own
+    other = RotorFailureDetector(vehicle, load_detection_config().with_overrides(
+        false_alarm_rate=1e-4))
+    assert other.bank is not a.bank
+    rng = np.random.default_rng(2)
+    buf = rng.standard_normal((2 * a.bank.size, 6))
+    first = a.bank.whitened(buf[:a.bank.size])
+    b.bank.screen(buf, 3, a.bank.size)            # another user of the shared bank between
+    np.testing.assert_array_equal(a.bank.whitened(buf[:a.bank.size])[1], first[1])
+
+
 def test_hover_signatures_match_the_closed_form(vehicle):
     """Losing rotor i in hover removes f = m g / (4 cos a) at arm l: R1 +q, R2 -p, R3 -q, R4 +p."""
     det = RotorFailureDetector(vehicle)

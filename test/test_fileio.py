@@ -29,3 +29,17 @@ def test_to_jsonable_converts_numpy_and_non_finite():
                        'd': (np.bool_(True), np.int64(4)), 'e': math.inf})
     assert out == {'a': 1.5, 'b': [1, 2], 'c': None, 'd': [True, 4], 'e': None}
     assert type(out['d'][1]) is int
+
+
+def test_a_yaml_file_is_read_anew_each_time_and_its_parse_is_a_copy(tmp_path):
+    from quad_emergency.core.fileio import load_yaml_mapping
+    path = tmp_path / 'p.yaml'
+    path.write_text('a: [1, 2]\nb: 3\n')
+    first = load_yaml_mapping(path)
+    first['a'].append(99)                        # a caller's change stays with the caller
+    assert load_yaml_mapping(path) == {'a': [1, 2], 'b': 3}
+    path.write_text('a: [1, 2]\nb: 4\n')         # the same size, written at once: new text
+    assert load_yaml_mapping(path)['b'] == 4
+    path.write_text('a: [1, 2\n')
+    with pytest.raises(ConfigError, match='not valid YAML: line 2'):
+        load_yaml_mapping(path)

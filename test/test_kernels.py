@@ -136,6 +136,42 @@ def test_c_view_is_a_c_ordered_view_compiled_and_not():
     np.testing.assert_array_equal(c_view(flat[2:14], (2, 3, 2)), expected)
 
 
+def test_borrow_is_the_same_array_without_reference_counts():
+    import re
+
+    from numba import njit
+
+    from quad_emergency.core.kernels.jit import borrow
+
+    @njit(inline='always')
+    def branchy(a, out, flag):          # a branch: numba's pruning keeps the counts here
+        if flag > 0:
+            for j in range(3):
+                out[j] = 2.0 * a[j]
+        else:
+            out[0] = -1.0
+
+    def loop(borrowed):
+        @njit
+        def run(x, y, n):
+            if borrowed:
+                x, y = borrow(x), borrow(y)
+            for k in range(n):
+                branchy(x[1:4], y[::2], k & 1)
+        return run
+    counts = []
+    for borrowed in (False, True):
+        x, y = np.arange(6.0), np.zeros(8)
+        run = loop(borrowed)
+        run(x, y, 2)
+        np.testing.assert_array_equal(y, [2.0, 0.0, 4.0, 0.0, 6.0, 0.0, 0.0, 0.0])
+        body = next(iter(run.inspect_llvm().values())).split('define ')[1]
+        counts.append(len(re.findall(r'call void @NRT_(?:incref|decref)', body)))
+    assert counts[0] > 0 and counts[1] == 0, counts
+    a = np.arange(3.0)
+    assert borrow(a) is a                                       # Python: the array itself
+
+
 def test_the_kernel_cache_is_keyed_on_every_kernel_source(tmp_path):
     import numba
     from quad_emergency.core.kernels import jit

@@ -151,3 +151,16 @@ def test_fixed_yaw_rate_points(vehicle, paper):
     assert still.yaw_accel == pytest.approx(expected, rel=1e-6)
     assert still.omega_body[:2] == pytest.approx((0.0, 0.0), abs=1e-9)
     assert 2 * f * math.cos(0.4) == pytest.approx(vehicle.weight, rel=1e-9)
+
+
+def test_a_relaxed_hover_is_solved_once_per_vehicle_and_arguments(vehicle):
+    sol = solve_relaxed_hover(vehicle, (4,), rho=0.0, tilt=0.4)
+    assert solve_relaxed_hover(vehicle, [4], 0.0, 0.4) is sol        # kept: a frozen value
+    other = solve_relaxed_hover(vehicle, (4,), rho=0.1, tilt=0.4)
+    assert other is not sol and other.rho == 0.1
+    listed = solve_relaxed_hover(vehicle, (4,), 0.0, [0.4, -0.4, 0.4, -0.4])
+    assert listed.rotor_speeds == sol.rotor_speeds                  # a list tilt: the same hover
+    with pytest.raises(TrimInputError):                             # errors are not kept
+        solve_relaxed_hover(vehicle, (4,), rho=-1.0)
+    with pytest.raises(TrimInputError):
+        solve_relaxed_hover(vehicle, (4,), rho=-1.0)

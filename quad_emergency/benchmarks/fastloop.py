@@ -114,7 +114,10 @@ def measure(quick=False):
                                                FlightController, base, 1 if quick else 3,
                                                compiled)
         out['many_runs_x'] = _many_runs(run_scenario, sc, vehicle, FlightController, base,
-                                        4 if quick else 12)
+                                        4 if quick else 12, 1 if quick else 3)
+        out['many_runs_detector_x'] = _many_runs(
+            run_scenario, sc.with_overrides(detection='detector'), vehicle, FlightController,
+            base, 4 if quick else 12, 1 if quick else 3)
         out.update(_paper_mission(vehicle, 'oracle'))
         out.update(_paper_mission(vehicle, 'detector'))
     except TypeError:
@@ -143,23 +146,28 @@ def _closed_loop(run_scenario, scenario, vehicle, controller_class, base, runs, 
     return statistics.median(rtf)
 
 
-def _many_runs(run_scenario, scenario, vehicle, controller_class, base, runs):
+def _many_runs(run_scenario, scenario, vehicle, controller_class, base, runs, batches=3):
     """Return simulated seconds per wall second over ``runs`` seeds, set-up included.
 
     As a campaign would run them: the configuration files read once, the gain schedules
-    built once; each run builds its simulator, controller and graph.
+    built once; each run builds its simulator, controller and graph. The median of
+    ``batches`` batches of ``runs`` runs (the machine's load comes and goes).
     """
     from quad_emergency.core.sim import load_sim_config
     sim_config = load_sim_config()
-    t0 = time.perf_counter()
-    simulated = 0.0
-    for seed in range(runs):
-        res = run_scenario(scenario.with_overrides(seed=seed), vehicle, sim_config=sim_config,
-                           controller=controller_class(vehicle, base.config,
-                                                       schedules=base.schedules),
-                           engine='compiled')
-        simulated += res.summary['sim_time']
-    return simulated / (time.perf_counter() - t0)
+    rates = []
+    for _ in range(batches):
+        t0 = time.perf_counter()
+        simulated = 0.0
+        for seed in range(runs):
+            res = run_scenario(scenario.with_overrides(seed=seed), vehicle,
+                               sim_config=sim_config,
+                               controller=controller_class(vehicle, base.config,
+                                                           schedules=base.schedules),
+                               engine='compiled')
+            simulated += res.summary['sim_time']
+        rates.append(simulated / (time.perf_counter() - t0))
+    return statistics.median(rates)
 
 
 #: a short compiled flight: imports, schedules, simulator, both laws, the loop, the detector
@@ -228,6 +236,7 @@ ROWS = (
     ('compiled_oracle_x', 'compiled loop, R4 fails at 2 s, oracle (x real time)', True),
     ('compiled_after_x', 'compiled loop after the detection (FT law from t = 0)', True),
     ('many_runs_x', 'many runs, compiled, oracle (simulated s per wall s, 1 core)', True),
+    ('many_runs_detector_x', 'many runs, compiled, detector (simulated s per wall s)', True),
     ('mission_oracle_loop_s', 'paper mission (215 s), oracle: loop wall time (s)', False),
     ('mission_oracle_setup_s', 'paper mission, oracle: set-up (GVD, schedules, trims; s)',
      False),
@@ -268,9 +277,11 @@ def run(quick=False):
             f'{now.get("bus_detector_x", float("nan")):.1f}x); after the '
             f'detection >= {GOAL_AFTER:g}x: '
             f'**{"reached" if after >= GOAL_AFTER else "NOT reached"}** ({after:.1f}x); many '
-            f'runs >= 800 simulated s per wall s: '
+            f'runs >= 800 simulated s per wall s (10-s runs, set-up included, the median of '
+            f'three batches of 12): '
             f'**{"reached" if now["many_runs_x"] >= 800 else "NOT reached"}** '
-            f'({now["many_runs_x"]:.0f}); the paper mission in <= 1.5 s of loop time: '
+            f'({now["many_runs_x"]:.0f}; with the detector {now["many_runs_detector_x"]:.0f}); '
+            f'the paper mission in <= 1.5 s of loop time: '
             f'{now["mission_oracle_loop_s"]:.2f} s with the oracle '
             f'({now["mission_oracle_engine"]} engine), {now["mission_detector_loop_s"]:.1f} s '
             f'with the detector ({now["mission_detector_engine"]} engine). The compiled loop '

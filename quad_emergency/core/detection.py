@@ -71,6 +71,7 @@ from .kernels import detection as _k
 from .kernels.motor import ring_clear
 from .kernels.params import pack_vehicle
 from .fileio import ConfigError, Fields, load_yaml_mapping, replace_from_mapping
+from .memo import kept
 from .signals import FaultStatus
 from .sim import GYRO_RANGE_2000DPS
 
@@ -457,7 +458,6 @@ class ShapeBank:
         # each (row, parameter) is one FIR filter on one channel: only those are evaluated
         self._white_fir = _FilterSet(self.white, channel.ravel(), self.windows, p_max)
         self._raw_fir = _FilterSet(self.raw, channel.ravel(), self.windows, p_max)
-        self._chi = np.zeros(self.n_rows)
         # the level rows alone, for the compiled level test (:func:`.kernels.detection.
         # level_tests`): their parameter filters and floored metric
         lv = np.array([m == LEVEL for m in self.modes])
@@ -492,7 +492,8 @@ class ShapeBank:
         sums = np.zeros(12)
         _k.baseline_sums(f.trend, buf, pos, sums)
         return _k.screen(f.base, f.group_taps, f.group_first, f.group_slot, f.slot,
-                         self.required, sums, buf, pos, self.size, fill, f.values, self._chi)
+                         self.required, sums, buf, pos, self.size, fill,
+                         np.zeros(len(f.index)), np.zeros(self.n_rows))
 
     def signatures(self, lift_ang, mom_ang, lin):
         """Return the signatures (rows, H, n_params) in each row's parameter layout.
@@ -591,14 +592,14 @@ class _FilterSet:
         slot[self.index] = np.arange(len(order))
         self.slot = slot.reshape(len(windows), n_params)
         self.shape = (len(windows), n_params)
-        self.values = np.zeros(len(order))
 
     def apply(self, buf, pos=0):
         """Return every filter's output on ``buf[pos:pos + size]`` as (rows, n_params)."""
+        values = np.zeros(len(self.index))
         _k.channel_filters(self.base, self.group_taps, self.group_first, self.group_slot,
-                           self.trend, buf, pos, self.values)
+                           self.trend, buf, pos, values)
         out = np.zeros(self.shape[0] * self.shape[1])
-        out[self.index] = self.values
+        out[self.index] = values
         return out.reshape(self.shape)
 
 
@@ -681,6 +682,23 @@ class TemplateBank:
             t_e2=self.e2, t_x0=self.x0, t_gram=self.gram_inv, t_ramp=self.ramp_p,
             t_step=self.step_p, t_noise=self.noise_var, t_floor_ramp=self.floor_ramp,
             t_floor_step=self.floor_step)
+
+
+def _design(config, motor_time_constant, n_hypotheses):
+    """Return (ShapeBank, Thresholds, TemplateBank) of a configuration and motor lag [s].
+
+    Constants of their arguments (nothing changes them after construction): the last ones
+    built are shared by the detectors of one process (a campaign builds one per run, about
+    30 ms each); a configuration that cannot be hashed is built anew.
+    """
+    return _build_design(config, float(motor_time_constant), int(n_hypotheses))
+
+
+@kept(maxsize=8)
+def _build_design(config, motor_time_constant, n_hypotheses):
+    bank = ShapeBank(config, motor_time_constant)
+    thresholds = derive_thresholds(config, bank.n_rows, n_hypotheses, bank.params_per_mode)
+    return bank, thresholds, TemplateBank(config, motor_time_constant, bank.size)
 
 
 def _inv_chol(v, floors):
@@ -1024,11 +1042,9 @@ class RotorFailureDetector:
         # pair_prior as likely, every other set equally likely
         self._prior_odds = np.array([[0.0 if j == i else (config.pair_prior if not self._rivals[
             i, j] else 1.0) for j in range(len(sets))] for i in range(len(sets))])
-        self.bank = ShapeBank(config, vehicle.motor_time_constant)
+        self.bank, self.thresholds, self.templates = _design(
+            config, vehicle.motor_time_constant, len(self.hypotheses))
         self.buffer_size = self.bank.size
-        self.thresholds = derive_thresholds(config, self.bank.n_rows, len(self.hypotheses),
-                                            self.bank.params_per_mode)
-        self.templates = TemplateBank(config, vehicle.motor_time_constant, self.bank.size)
         self._level_rows = np.array([m == LEVEL for m in self.bank.modes])
         self._fit_level = self.thresholds.fit[LEVEL] if LEVEL in self.thresholds.fit else 0.0
         self._fit_dof = np.array(self.thresholds.fit_dof)
@@ -1066,8 +1082,8 @@ class RotorFailureDetector:
             contrib=np.zeros((4, TemplateBank.FIELDS)),
             contrib_prev=np.zeros((4, TemplateBank.FIELDS)), w=np.zeros((2, 4)),
             jrot=self._jrot, trend=sf.trend, s_base=sf.base, s_taps=sf.group_taps,
-            s_vals=sf.values, chi=np.zeros(bank.n_rows), l_base=lf.base, l_taps=lf.group_taps,
-            l_vals=lf.values,
+            s_vals=np.zeros(len(sf.index)), chi=np.zeros(bank.n_rows), l_base=lf.base,
+            l_taps=lf.group_taps, l_vals=np.zeros(len(lf.index)),
             l_chol=bank.level_chol, fit_dof=self._fit_dof, hyp=self._hmat,
             hh=np.zeros((n, n_h, TemplateBank.FIELDS)), z=np.zeros(bank.n_params),
             sig=np.zeros((n_h, bank.n_params)), g=np.zeros((n_rows, n_h)),

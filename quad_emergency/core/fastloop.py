@@ -161,6 +161,7 @@ class FastLoop:
         cv[_loop.CMD_T] = np.nan if self.sim_comp.command_t is None else \
             self.sim_comp.command_t
         self.cv = cv
+        self.scratch = np.empty(_loop.SCRATCH)         # the loop's working arrays
         sp_comp, rec = self.setpoint_comp, self.recorder
         t = self.sim._t
         self.spv = np.full(_loop.SPV_SIZE, math.inf)
@@ -482,7 +483,8 @@ class FastLoop:
             self.fc.nominal._diag, *self.f_args, self.fc.motor.state, self.recorder.metrics,
             float(until), CHUNK, events[0].t if events else math.inf,
             bus_at, self.spv, self.logv, self.log_rows, self.log_sps, self.log_tilts, self.dv,
-            *self.det_args, *self.path_args, sim._odom_ring, sim._odom_ring_idx)
+            *self.det_args, *self.path_args, sim._odom_ring, sim._odom_ring_idx,
+            self.scratch)
         self.calls += 1
         self.kernel_steps += taken
         self._fresh += taken

@@ -4,6 +4,8 @@ Shared by the vehicle, map and scenario loaders so that every bad input fails th
 a subclass of :class:`ConfigError` (a ``ValueError``) whose message names what is wrong.
 """
 
+import copy
+import functools
 import math
 import os
 import re
@@ -88,6 +90,9 @@ def _yaml_error_text(exc):
 def load_yaml_mapping(path, error=ConfigError):
     """Load ``path`` as a YAML mapping (YAML 1.2 numbers, no duplicate keys).
 
+    The file is read every call; the parse of the last texts read is kept (a campaign's runs
+    read the same configuration files: about 20 ms a parse) and a copy returned.
+
     Raises
     ------
     error
@@ -97,7 +102,8 @@ def load_yaml_mapping(path, error=ConfigError):
     path = os.fspath(path)
     try:
         with open(path, 'r', encoding='utf-8') as stream:
-            data = parse_yaml(stream)
+            text = stream.read()
+        data = copy.deepcopy(_parsed(text))
     except FileNotFoundError:
         raise error(f'{path}: no such file') from None
     except IsADirectoryError:
@@ -112,6 +118,12 @@ def load_yaml_mapping(path, error=ConfigError):
         raise error(f'{path}: expected a mapping of keys at the top level, '
                     f'got {type(data).__name__}')
     return data
+
+
+@functools.lru_cache(maxsize=32)
+def _parsed(text):
+    """Return :func:`parse_yaml` of ``text`` (kept: callers get a deep copy)."""
+    return parse_yaml(text)
 
 
 class Fields:

@@ -360,7 +360,8 @@ def spin_axis(vehicle, scenario):
 def make_sim_config(scenario, base=None):
     """Return the SimConfig of a scenario: ``base`` (or config/sim.yaml) + its overrides."""
     cfg = base or load_sim_config()
-    cfg = sim_config_from_mapping(scenario.sim, where=f'{scenario.name}: sim', base=cfg)
+    if scenario.sim:
+        cfg = sim_config_from_mapping(scenario.sim, where=f'{scenario.name}: sim', base=cfg)
     changes = {}
     if scenario.noise is not None:
         changes['noise'] = scenario.noise

@@ -27,6 +27,7 @@ import numpy as np
 from scipy import optimize
 
 from .dynamics import QuadrotorModel
+from .memo import kept
 from .vehicle import static_thrust_to_weight
 
 #: Tolerated thrust error of eq. (prop_f) from reverse flow, see :func:`max_advance_ratio`.
@@ -150,6 +151,11 @@ def solve_relaxed_hover(vehicle, failed_rotors=(4,), rho=0.0, tilt=None, guess=N
                         max_advance_ratio=DEFAULT_MAX_ADVANCE_RATIO):
     """Solve the relaxed hover (paper sec. III-A) for a failure of any rotor.
 
+    A solution is a frozen value of its arguments: the last ones asked for are kept (a
+    campaign's runs, a scenario's start and the controller ask for the same hover of the same
+    vehicle: about 1.2 ms a solve). Arguments that cannot be hashed (an unfrozen vehicle, list
+    arguments) are solved each time; errors are never kept.
+
     Parameters
     ----------
     vehicle : Vehicle
@@ -169,6 +175,15 @@ def solve_relaxed_hover(vehicle, failed_rotors=(4,), rho=0.0, tilt=None, guess=N
     HoverSolution
         ``feasible=False`` with a reason when no relaxed hover exists or it violates a limit.
     """
+    return _solve_relaxed_hover(
+        vehicle, tuple(failed_rotors), rho,
+        tilt if tilt is None or isinstance(tilt, (int, float)) else tuple(tilt),
+        guess if guess is None else tuple(guess), max_advance_ratio)
+
+
+@kept()
+def _solve_relaxed_hover(vehicle, failed_rotors, rho, tilt, guess, max_advance_ratio):
+    """Solve :func:`solve_relaxed_hover` anew (its arguments, in order)."""
     rho = float(rho)
     if not math.isfinite(rho) or rho < 0.0:
         raise TrimInputError(f'rho must be a finite number >= 0, got {rho!r}')
@@ -555,11 +570,12 @@ def sensitivity(vehicle, failed_rotors=(4,), rho=0.0, parameters=SENSITIVITY_PAR
     return out
 
 
+@kept()
 def nominal_hover_speeds(vehicle):
     """Return the signed rotor speeds [rad/s] of the level 4-rotor hover (r = 0, no wind).
 
     Solves ``f_z = m g`` and zero body moments (eq. (rot_motion) at rest) for the four speeds
-    with MINPACK, starting from equal thrusts.
+    with MINPACK, starting from equal thrusts (the last vehicles' speeds are kept: a tuple).
 
     Raises
     ------

@@ -278,6 +278,7 @@ class FaultTolerantController:
         self.state[_law.Z_INTEGRAL] = 0.0
         self.state[_law.XY_INTEGRAL:_law.XY_INTEGRAL + 2] = 0.0
         self._diag = np.zeros(_law.DIAG_SIZE)
+        self._work = np.empty(_law.WORK_SIZE)        # the kernel's scratch
         self._has_status = False
         self._zero3 = np.zeros(3)
 
@@ -373,6 +374,7 @@ class FaultTolerantController:
         _law.update(self.vp, self.cfg, self.schedule.table, self.state, self.motor.state,
                     float(t), vec(odom.pos_w), vec(odom.vel_w), vec(odom.quat_wxyz),
                     vec(odom.omega_b), vec(setpoint_w),
-                    self._zero3 if velocity_w is None else vec(velocity_w), cmd, self._diag)
+                    self._zero3 if velocity_w is None else vec(velocity_w), cmd, self._diag,
+                    self._work)
         self._has_status = True
         return cmd

@@ -56,6 +56,7 @@ class NominalController:
         self.integral[:] = 0.0
         self.yaw_w = yaw_w
         self._diag = np.zeros(_law.DIAG_SIZE)
+        self._work = np.empty(_law.WORK_SIZE)        # the kernel's scratch
         self._has_status = False
         self._zero3 = np.zeros(3)
 
@@ -119,6 +120,6 @@ class NominalController:
         _law.update(self.vp, self.cfg, self.state, self.motor.state, float(t),
                     vec(odom.pos_w), vec(odom.vel_w), vec(odom.quat_wxyz), vec(odom.omega_b),
                     vec(setpoint_w), zero if velocity_w is None else vec(velocity_w),
-                    zero if accel_w is None else vec(accel_w), cmd, self._diag)
+                    zero if accel_w is None else vec(accel_w), cmd, self._diag, self._work)
         self._has_status = True
         return cmd

@@ -36,7 +36,7 @@ from . import nominal as _nominal
 from .motor import measure as measure_speeds
 from .detection import CMD_OUT_OF_ORDER, QUEUE_FULL, ST_ARMED_AT, ST_MAX, ST_T_IMU, \
     command_step, imu_step, take_telemetry, telemetry_step
-from .jit import njit, njit_inline
+from .jit import borrow, njit, njit_inline
 from .path import distance, sample as sample_path
 from .plant import EPS_T, TICK_NEXT, add_noise, limit_command, ring_deliver, ring_push, \
     sense_imu, sense_odometry, step, ticker_due, turbulent, wind_at
@@ -110,6 +110,10 @@ DV_SPIN = 19          # the rotors' spin directions (4)
 DV_ESC_DELAY = 23     # [s] esc_delay_uncertainty
 DV_SIZE = 24
 PEND_IMU, PEND_IMU_CODE, PEND_ESC, PEND_CMD = 1, 2, 4, 8
+#: floats of :func:`_control`'s scratch
+CONTROL_WORK = 10 + max(_ft.WORK_SIZE, _nominal.WORK_SIZE)
+#: floats of :func:`run`'s ``scratch`` (its working arrays; the caller keeps one)
+SCRATCH = 44 + RK4_WORK + CONTROL_WORK
 
 
 @njit_inline
@@ -181,27 +185,30 @@ def _blocks_left(sv, ticks, t_next, gyro_rows, odom_rows, esc_rows, wind_rows, w
 
 @njit_inline
 def _control(vp, cv, odom, cmd_held, fc_command, n_cfg, n_state, n_diag, f_cfg, f_table,
-             f_state, f_diag, motor):
-    """The controller node on new odometry: tick, rate gate, law; False on a bad command."""
+             f_state, f_diag, motor, work):
+    """The controller node on new odometry: tick, rate gate, law; False on a bad command.
+
+    ``work``: :data:`CONTROL_WORK` scratch floats (the setpoint, the command, the law's).
+    """
     t = odom[0]
     if t < cv[NEXT_TICK] - EPS_T:
         return True
     dt_sp = max(0.0, t - cv[SP_T])
-    sp = np.empty(3)
+    sp, cmd, zero, law_work = work[0:3], work[3:7], work[7:10], work[10:CONTROL_WORK]
     for j in range(3):
         sp[j] = cv[SP_POS + j] + cv[SP_VEL + j] * dt_sp
     vel_ff = cv[SP_VEL:SP_VEL + 3]
     t_last = cv[T_LAST]
     if t_last != t_last or not (t - t_last < cv[PERIOD] - 1e-6):
         cv[T_LAST] = t
-        cmd = np.empty(4)
         pos, vel, quat, omega = odom[1:4], odom[4:7], odom[7:11], odom[11:14]
         if cv[MODE] == 1.0:
             _ft.update(vp, f_cfg, f_table, f_state, motor, t, pos, vel, quat, omega, sp,
-                       vel_ff, cmd, f_diag)
+                       vel_ff, cmd, f_diag, law_work)
         else:
+            zero[:] = 0.0
             _nominal.update(vp, n_cfg, n_state, motor, t, pos, vel, quat, omega, sp, vel_ff,
-                            np.zeros(3), cmd, n_diag)
+                            zero, cmd, n_diag, law_work)
         for i in range(4):
             if not math.isfinite(cmd[i]):
                 fc_command[:] = cmd
@@ -272,7 +279,7 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
         n_cfg, n_state, n_diag, f_cfg, f_table, f_state, f_diag, motor, metrics, until,
         max_steps, next_event_t, bus_at, spv, logv, log_rows, log_sps, log_tilts, dv, dvp, fw,
         iw, queue, det_st, det_ms, det_w0, path_points, path_times, path_speeds, odom_ring,
-        odom_ring_idx):
+        odom_ring_idx, scratch):
     """Advance the closed loop (see the module docstring); return (stop bits, steps taken).
 
     Every array is updated in place: ``s`` (17) the truth state, ``sv`` the simulator
@@ -298,12 +305,32 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
     vehicle parameters and workspace, ``queue``, ``det_st``, ``det_ms``, ``det_w0`` its
     pending commands, state vector, motor state and the measured start speeds.
     """
-    s_new = np.empty(17)
-    sf, sf_imu = np.empty(3), np.empty(3)
-    work = np.empty(RK4_WORK)
-    cmd_lim = np.empty(4)
-    measured = np.empty(13)
-    zero = np.zeros(4)
+    # the arrays without reference counts (:func:`.jit.borrow`): the caller holds them
+    vp, sv, s, sim_cmd, wind_w, eff = borrow(vp), borrow(sv), borrow(s), borrow(sim_cmd), \
+        borrow(wind_w), borrow(eff)
+    running, gyro_bias, accel_bias, ticks = borrow(running), borrow(gyro_bias), \
+        borrow(accel_bias), borrow(ticks)
+    gyro_rows, accel_rows, odom_rows, esc_rows = borrow(gyro_rows), borrow(accel_rows), \
+        borrow(odom_rows), borrow(esc_rows)
+    wv, turb, wind_rows, idx = borrow(wv), borrow(turb), borrow(wind_rows), borrow(idx)
+    imu, odom, esc, cv = borrow(imu), borrow(odom), borrow(esc), borrow(cv)
+    cmd_held, fc_command = borrow(cmd_held), borrow(fc_command)
+    n_cfg, n_state, n_diag = borrow(n_cfg), borrow(n_state), borrow(n_diag)
+    f_cfg, f_table, f_state, f_diag = borrow(f_cfg), borrow(f_table), borrow(f_state), \
+        borrow(f_diag)
+    motor, metrics, spv, logv = borrow(motor), borrow(metrics), borrow(spv), borrow(logv)
+    log_rows, log_sps, log_tilts = borrow(log_rows), borrow(log_sps), borrow(log_tilts)
+    dv, dvp, fw, iw, queue = borrow(dv), borrow(dvp), borrow(fw), borrow(iw), borrow(queue)
+    det_st, det_ms, det_w0 = borrow(det_st), borrow(det_ms), borrow(det_w0)
+    path_points, path_times, path_speeds = borrow(path_points), borrow(path_times), \
+        borrow(path_speeds)
+    odom_ring, odom_ring_idx = borrow(odom_ring), borrow(odom_ring_idx)
+    scratch = borrow(scratch)
+    s_new, cmd_lim, measured, zero = scratch[0:17], scratch[17:21], scratch[21:34], \
+        scratch[34:38]
+    sf, sf_imu, work = scratch[38:41], scratch[41:44], scratch[44:44 + RK4_WORK]
+    control_work = scratch[44 + RK4_WORK:SCRATCH]
+    zero[:] = 0.0
     counts = np.zeros(4, dtype=np.int64)
     dt = sv[DT]
     taken = 0
@@ -383,7 +410,7 @@ def run(vp, sv, s, sim_cmd, wind_w, eff, running, gyro_bias, accel_bias, ticks, 
             if spv[SPV_TRACK_Z] != 0.0:
                 spv[SPV_Z_MIN] = min(spv[SPV_Z_MIN], odom[3])
             if not _control(vp, cv, odom, cmd_held, fc_command, n_cfg, n_state, n_diag,
-                            f_cfg, f_table, f_state, f_diag, motor):
+                            f_cfg, f_table, f_state, f_diag, motor, control_work):
                 return stop | STOP_COMMAND, taken
             if dv[DV_ON] != 0.0 and cv[CMD_T] == odom[0]:        # a command published
                 if pend or not _det_command(dvp, dv, det_st, det_ms, queue, det_w0, odom[0],

@@ -17,14 +17,15 @@ sample with no Python object and returns a code (``STEP_*`` bits) that says whet
 must look: a rejected sample, an IMU fault, a dropout (:func:`imu_resume` finishes the sample
 after Python took the across-dropout reference), a decision candidate or a sample whose tests
 Python runs itself. A compiled loop can call it sample after sample and return to Python only
-on those codes.
+on those codes. The compiled entry points take their array arguments without reference counts
+(:func:`.jit.borrow`).
 """
 
 import math
 
 import numpy as np
 
-from .jit import c_view, njit, njit_inline
+from .jit import borrow, c_view, njit, njit_inline
 from .motor import ring_store
 from .params import ACC_MAX, INERTIA_INV, IPA_X, T_MOTOR, rotor_block
 from .plant import CLIPPED_FRACTION, limit_command
@@ -262,6 +263,8 @@ def residual_step(vp, jrot, mass, gyro, accel, w, w_old, dt, extra, restart, dra
 @njit
 def _interpolate(st, d, e, contrib, prev, extra, buf, hist, ring):
     """Push ``extra`` samples lost inside the interval, linear between the last and now."""
+    st, d, e, contrib, prev = borrow(st), borrow(d), borrow(e), borrow(contrib), borrow(prev)
+    buf, hist, ring = borrow(buf), borrow(hist), borrow(ring)
     dm, em, rows = np.zeros(3), np.zeros(3), np.zeros((4, FIELDS))
     for m in range(1, extra + 1):
         frac = m / (extra + 1.0)
@@ -284,6 +287,8 @@ def channel_filters(base, taps, first, lanes, trend, buf, pos, out):
     -1) with the taps ``taps[g, :B - first[g], c]`` on the samples ``first[g]..B-1``:
     ``out[k] = sum_j filter_k[j] buf[pos + j, c]``.
     """
+    base, taps, first, lanes = borrow(base), borrow(taps), borrow(first), borrow(lanes)
+    trend, buf, out = borrow(trend), borrow(buf), borrow(out)
     sums = np.zeros(12)
     baseline_sums(trend, buf, pos, sums)
     window_filters(base, taps, first, lanes, sums, buf, pos, trend.shape[0], out)
@@ -395,6 +400,8 @@ def glr_metric(chol, z, sig, g, amp, fit):
     ``g = (s' V^-1 z)^2 / (s' V^-1 s)`` for ``A = s' V^-1 z / s' V^-1 s > 0`` (else 0) and
     ``fit = z' V^-1 z - g``.
     """
+    chol, z, sig, g, amp = borrow(chol), borrow(z), borrow(sig), borrow(g), borrow(amp)
+    fit = borrow(fit)
     n_p = z.shape[0]
     w = np.zeros(n_p)
     chi = 0.0
@@ -427,6 +434,7 @@ def hypothesis_rows(hyp, hist, hh):
 
     ``hyp`` (H, 4) selects the rotors of each rotor set, ``hist`` (T, 4, FIELDS) the rows.
     """
+    hyp, hist, hh = borrow(hyp), borrow(hist), borrow(hh)
     for t in range(hist.shape[0]):
         for h in range(hyp.shape[0]):
             for f in range(FIELDS):
@@ -470,6 +478,11 @@ def template_glr(modes, windows, lift_lag, e1, e2, x0, gram_inv, ramp_p, step_p,
     ``fit_allowance g``) and ``g_noise``, the data-space likelihood ratio with the sensor noise
     alone. Row ``m * len(windows) + n`` is mode ``modes[m]``, window ``windows[n]``.
     """
+    modes, windows, lift_lag, e1 = borrow(modes), borrow(windows), borrow(lift_lag), borrow(e1)
+    e2, x0, gram_inv, ramp_p = borrow(e2), borrow(x0), borrow(gram_inv), borrow(ramp_p)
+    step_p, noise_var, floor_ramp = borrow(step_p), borrow(noise_var), borrow(floor_ramp)
+    floor_step, fit_dof, buf, hh = borrow(floor_step), borrow(fit_dof), borrow(buf), borrow(hh)
+    g, amp, fit_ok, g_noise = borrow(g), borrow(amp), borrow(fit_ok), borrow(g_noise)
     size = x0.shape[0]
     n_max = hh.shape[0] - 1
     tail = size - n_max
@@ -565,6 +578,10 @@ def level_tests(base, taps, first, lanes, trend, slot, required, vals, chol, fil
     ``chol`` (levels, P, P) is each row's floored metric; a row needing more than ``fill``
     samples is left out. ``z`` (P,) and ``sig`` (H, P) are scratch. Return the rows filled.
     """
+    base, taps, first, lanes = borrow(base), borrow(taps), borrow(first), borrow(lanes)
+    trend, slot, required, vals = borrow(trend), borrow(slot), borrow(required), borrow(vals)
+    chol, buf, now, z, sig = borrow(chol), borrow(buf), borrow(now), borrow(z), borrow(sig)
+    g, amp, fit_ok = borrow(g), borrow(amp), borrow(fit_ok)
     channel_filters(base, taps, first, lanes, trend, buf, pos, vals)
     n_h = now.shape[0]
     n_p = z.shape[0]
@@ -632,6 +649,7 @@ def motor_propagate(vp, ms, h):
     command: a ramp at the limit while ``|w_cmd - w| > a_max T_m``, then the exponential.
     The envelope models (``MS_ENV``) follow the same commands with their own lags.
     """
+    vp, ms = borrow(vp), borrow(ms)
     if h <= 0.0:
         return
     a = vp[ACC_MAX]
@@ -657,6 +675,7 @@ def motor_advance(vp, ms, queue, t):
 
     The commands are taken off ``queue`` (the rows stay; only ``ms[MS_HEAD]`` moves).
     """
+    vp, ms, queue = borrow(vp), borrow(ms), borrow(queue)
     head, count = int(ms[MS_HEAD]), int(ms[MS_COUNT])
     while count > 0 and queue[head, 0] <= t + EPS_T:
         tc = queue[head, 0]
@@ -681,6 +700,7 @@ def motor_command(vp, ms, queue, t, cmd, w0, start_at_w0):
     ``start_at_w0``) or at the command. Return 1 (taken), 0 (it came late: it holds from the
     model time) or :data:`QUEUE_FULL` (nothing taken; give ``queue`` more rows).
     """
+    vp, ms, queue, cmd, w0 = borrow(vp), borrow(ms), borrow(queue), borrow(cmd), borrow(w0)
     lim = np.zeros(4)
     limit_command(vp, cmd, ms[MS_RUN:MS_RUN + 4], lim)
     t0 = ms[MS_T]
@@ -713,6 +733,7 @@ def motor_command(vp, ms, queue, t, cmd, w0, start_at_w0):
 @njit
 def motor_kill(ms, queue, rotor):
     """Mark ``rotor`` (0-based) lost: speed and commands 0 from now on, whatever is commanded."""
+    ms, queue = borrow(ms), borrow(queue)
     ms[MS_RUN + rotor] = 0.0
     if math.isnan(ms[MS_T]):
         return
@@ -897,6 +918,7 @@ def bank_tests(fw, iw):
     template rows (:func:`template_glr`; their ``g_iso`` is ``g_noise``). The open rotor sets
     are the first ``st[ST_NACT]`` rows of the ``hyp`` block. Return the rows filled.
     """
+    fw, iw = borrow(fw), borrow(iw)
     st, dp = block1(fw, iw, B_ST), block1(fw, iw, B_DP)
     ring = block1(iw, iw, I_RING)
     n_h = int(st[ST_NACT])
@@ -945,6 +967,7 @@ def _evaluate(fw, iw, armed):
     across-dropout test open or ``record``, Python runs the tests (STEP_EVALUATE, with
     STEP_RUN_BANK unless the screen cleared the sample).
     """
+    fw, iw = borrow(fw), borrow(iw)
     st, dp = block1(fw, iw, B_ST), block1(fw, iw, B_DP)
     ring = block1(iw, iw, I_RING)
     size = block2(fw, iw, B_BUF).shape[0] // 2
@@ -998,6 +1021,8 @@ def imu_step(vp, fw, iw, queue, t, gyro, accel):
     else ``STEP_*`` bits: STEP_REJECT (nothing taken), STEP_IMU_FAULT, STEP_DROPOUT (call
     :func:`imu_resume` after the gap reference) or those of :func:`imu_resume`.
     """
+    vp, fw, iw, queue, gyro = borrow(vp), borrow(fw), borrow(iw), borrow(queue), borrow(gyro)
+    accel = borrow(accel)
     st, dp = block1(fw, iw, B_ST), block1(fw, iw, B_DP)
     for k in range(3):
         if not (math.isfinite(gyro[k]) and math.isfinite(accel[k])):
@@ -1039,6 +1064,7 @@ def imu_resume(vp, fw, iw, t, gyro, accel):
 
     Return 0 or the bits STEP_TRUSTED, STEP_EVALUATE (and STEP_RUN_BANK), STEP_CANDIDATE.
     """
+    vp, fw, iw, gyro, accel = borrow(vp), borrow(fw), borrow(iw), borrow(gyro), borrow(accel)
     st, dp = block1(fw, iw, B_ST), block1(fw, iw, B_DP)
     prev = st[ST_PREV]
     periods = (t - prev) / dp[DP_PERIOD] if not math.isnan(prev) else np.inf

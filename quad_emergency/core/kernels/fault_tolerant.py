@@ -20,7 +20,7 @@ import numpy as np
 
 from . import motor as _motor
 from .frames import apply, apply_t, cross, quat_multiply, rotmat, unit
-from .jit import njit, njit_inline
+from .jit import borrow, njit, njit_inline
 from .params import GRAVITY, MASS, SENSOR, SPEED_MAX
 from .plant import CLIPPED_FRACTION
 from .rigid_body import angular_acceleration, motor_rate
@@ -86,6 +86,19 @@ D_N_DES = 8        # 3 values: n_w,des [-; world ENU]
 D_TILT = 11        # angle of n_bar from world z [rad]
 D_R_MODEL = 12     # 1.0: r came from the yaw model (the gyro clipped)
 DIAG_SIZE = 13
+
+# the law's working floats ``work`` (the caller keeps them: no allocation per call)
+W_F_EST = 0                          # 10: the rotors' wrench at the estimated speeds
+W_POS_CM = W_F_EST + 10              # 3: position at the centre of mass [m; world ENU]
+W_VEL_CM = W_POS_CM + 3              # 3: its velocity [m/s; world ENU]
+W_SCHEDULE = W_VEL_CM + 3            # SCH_SIZE: the schedule at r
+W_X = W_SCHEDULE + SCH_SIZE          # MAX_STATES: the LQR state
+W_UXY = W_X + MAX_STATES             # 4: hub air speeds squared [m^2/s^2]
+W_ONES = W_UXY + 4                   # 4: full thrust efficiency (the model's)
+W_RATES = W_ONES + 4                 # 4: rotor accelerations [rad/s^2]
+W_TORQUE = W_RATES + 4               # 3: rotor moments [N m; body FLU]
+W_ACC = W_TORQUE + 3                 # 3: angular acceleration [rad/s^2; body FLU]
+WORK_SIZE = W_ACC + 3
 
 
 def pack_config(config, schedule, gyro_range=0.0):
@@ -221,7 +234,7 @@ def integral(state, j, error, feed_forward, dt, gain, limit, band):
 
 
 @njit_inline
-def yaw_rate(vp, cfg, state, dt, p, q, r_measured, vx_b, vy_b, motor, f_est):
+def yaw_rate(vp, cfg, state, dt, p, q, r_measured, vx_b, vy_b, motor, f_est, work):
     """Return the yaw rate [rad/s] the law uses, and 1.0 if it came from the model.
 
     Below the gyro's range (``cfg[GYRO_LIMIT]``) it is the measurement. Beyond it the gyro
@@ -234,7 +247,7 @@ def yaw_rate(vp, cfg, state, dt, p, q, r_measured, vx_b, vy_b, motor, f_est):
     the model would spin 10 % faster than the vehicle), integrated over the call interval
     ``dt`` [s] from the last unclipped reading (from the relaxed hover's ``r_bar`` if the
     law starts with the gyro clipped). ``f_est`` (10,) gets the rotors' wrench at the
-    returned rate.
+    returned rate; ``work``: :func:`update`'s (``W_ONES`` set to 1.0).
     """
     model = 0.0
     r_prev = state[R_HAT]
@@ -249,18 +262,18 @@ def yaw_rate(vp, cfg, state, dt, p, q, r_measured, vx_b, vy_b, motor, f_est):
         if r * r_measured < 0.0 or abs(r) < abs(r_measured):
             r = r_measured              # a clipped gyro still bounds |r| from below
     speeds = motor[_motor.SPEEDS:_motor.SPEEDS + 4]
-    wrench(vp, speeds, r, vx_b, vy_b, np.ones(4), f_est)
-    rates = np.empty(4)
+    wrench(vp, speeds, r, vx_b, vy_b, work[W_ONES:W_ONES + 4], f_est)
+    rates = work[W_RATES:W_RATES + 4]
     for i in range(4):
         rates[i] = motor_rate(vp, speeds[i], motor[_motor.COMMAND + i])
     # the rotors make eta times the model's thrust and moments, eta = g / (g + a_I) from the
     # altitude integral's share a_I of the demand (in steady flight it holds the deficit)
     a_i = -cfg[Z_GAIN] * state[Z_INTEGRAL] if cfg[Z_GAIN] > 0.0 else 0.0
     eta = vp[GRAVITY] / max(vp[GRAVITY] + a_i, 0.5 * vp[GRAVITY])
-    torque = np.empty(3)
+    torque = work[W_TORQUE:W_TORQUE + 3]
     for j in range(3):
         torque[j] = eta * f_est[3 + j]
-    acc = np.empty(3)
+    acc = work[W_ACC:W_ACC + 3]
     angular_acceleration(vp, p, q, r, speeds, rates, torque, acc)
     state[R_HAT] = r
     state[R_DOT] = acc[2]
@@ -303,7 +316,7 @@ def predict(quat_wxyz, p, q, r, latency, pos_w, vel_w):
 
 @njit
 def update(vp, cfg, table, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, setpoint_w,
-           velocity_w, cmd, diag):
+           velocity_w, cmd, diag, work):
     """Run the law once: fill ``cmd`` (4,) with signed rotor-speed commands [rad/s].
 
     Position loop eq. (acc_des) and eq. (n_des), reduced-attitude LQR eq. (reduced_atti) with
@@ -329,7 +342,19 @@ def update(vp, cfg, table, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, se
         Desired position [m] and velocity feed-forward [m/s] (world ENU).
     cmd, diag : float64 arrays (4,), (DIAG_SIZE,)
         Outputs.
+    work : float64 array (WORK_SIZE,)
+        Scratch (``W_*``), kept by the caller.
     """
+    # the arrays without reference counts (:func:`.jit.borrow`): the caller holds them
+    vp, cfg, table, state, motor = borrow(vp), borrow(cfg), borrow(table), borrow(state), \
+        borrow(motor)
+    pos_w, vel_w, quat_wxyz, omega_b = borrow(pos_w), borrow(vel_w), borrow(quat_wxyz), \
+        borrow(omega_b)
+    setpoint_w, velocity_w, cmd, diag = borrow(setpoint_w), borrow(velocity_w), borrow(cmd), \
+        borrow(diag)
+    work = borrow(work)
+    ones = work[W_ONES:W_ONES + 4]
+    ones[:] = 1.0
     t_last = state[T_LAST]
     dt = 0.0 if math.isnan(t_last) else max(0.0, t - t_last)
     state[T_LAST] = t
@@ -337,15 +362,16 @@ def update(vp, cfg, table, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, se
     rot = rotmat(quat_wxyz)
     p, q = omega_b[0], omega_b[1]
     vx_s, vy_s, _ = apply_t(rot, vel_w[0], vel_w[1], vel_w[2])      # at the sensor
-    f_est = np.empty(10)
-    r, modelled = yaw_rate(vp, cfg, state, dt, p, q, omega_b[2], vx_s, vy_s, motor, f_est)
-    pos_cm, vel_cm = np.empty(3), np.empty(3)
+    f_est = work[W_F_EST:W_F_EST + 10]
+    r, modelled = yaw_rate(vp, cfg, state, dt, p, q, omega_b[2], vx_s, vy_s, motor, f_est,
+                           work)
+    pos_cm, vel_cm = work[W_POS_CM:W_POS_CM + 3], work[W_VEL_CM:W_VEL_CM + 3]
     at_centre_of_mass(vp, rot, pos_w, vel_w, p, q, r, pos_cm, vel_cm)
     pos_w, vel_w = pos_cm, vel_cm
     if cfg[LATENCY] > 0.0:
         rot = predict(quat_wxyz, p, q, r, cfg[LATENCY], pos_w, vel_w)
     vx_b, vy_b, _ = apply_t(rot, vel_w[0], vel_w[1], vel_w[2])
-    sp = np.empty(SCH_SIZE)
+    sp = work[W_SCHEDULE:W_SCHEDULE + SCH_SIZE]
     lookup(table, cfg[R0], cfg[DR], r, sp)
     weight = sp[SCH_W]
     gravity = vp[GRAVITY]
@@ -395,13 +421,14 @@ def update(vp, cfg, table, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, se
     # reduced-attitude LQR, eq. (reduced_atti)
     a, b, o = int(cfg[ROTOR_A]), int(cfg[ROTOR_B]), int(cfg[ROTOR_O])
     n_x = int(cfg[N_STATES])
-    x = np.zeros(MAX_STATES)
+    x = work[W_X:W_X + MAX_STATES]
+    x[:] = 0.0
     x[0] = p - sp[SCH_ZETA]
     x[1] = q - sp[SCH_ZETA + 1]
     x[2] = n_b[0] - sp[SCH_ZETA + 2]
     x[3] = n_b[1] - sp[SCH_ZETA + 3]
     if cfg[LAG] != 0.0:
-        wrench(vp, motor[_motor.SPEEDS:_motor.SPEEDS + 4], r, vx_b, vy_b, np.ones(4), f_est)
+        wrench(vp, motor[_motor.SPEEDS:_motor.SPEEDS + 4], r, vx_b, vy_b, ones, f_est)
         x[4] = f_est[6 + b] - f_est[6 + a] - sp[SCH_DIFF]
         x[5] = (f_est[6 + o] - sp[SCH_OPP]) if o >= 0 else 0.0
     u1 = 0.0
@@ -412,7 +439,7 @@ def update(vp, cfg, table, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, se
     u1, u2 = -u1, -u2
 
     # allocation: thrusts -> rotor speeds (eq. (prop_f) inverted at the measured r)
-    uxy = np.empty(4)
+    uxy = work[W_UXY:W_UXY + 4]
     hub_air_speed_sq(vp, r, vx_b, vy_b, uxy)
     vmax = vp[SPEED_MAX]
     f_opp = 0.0
@@ -429,8 +456,7 @@ def update(vp, cfg, table, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, se
         # the opposite rotor's thrust as its motor has realised it (the estimate, ESC-fused),
         # not as commanded: its motor lags, the pair makes up the difference
         if cfg[LAG] == 0.0:
-            wrench(vp, motor[_motor.SPEEDS:_motor.SPEEDS + 4], r, vx_b, vy_b, np.ones(4),
-                   f_est)
+            wrench(vp, motor[_motor.SPEEDS:_motor.SPEEDS + 4], r, vx_b, vy_b, ones, f_est)
         f_split = f_est[6 + o]
     f_a, f_b = split_thrust(total, diff, f_split, sp[SCH_AXIS], sp[SCH_AXIS + 1],
                             sp[SCH_AXIS + 2])

@@ -5,7 +5,8 @@ by Python (``NUMBA_DISABLE_JIT=1``): no reassociation, no fused multiply-add con
 ``error_model='numpy'``: a division by zero gives inf/nan as numpy does instead of raising.
 
 :func:`c_view` is the kernels' ``reshape`` of a contiguous vector without the runtime helper
-that compiled ``reshape`` calls.
+that compiled ``reshape`` calls; :func:`borrow` is an argument array without its reference
+count (the hot loops' views and inlined calls otherwise pay an atomic count per use).
 
 The disk cache is keyed on the source of every kernel module (:func:`cache_dir`): numba keys
 each function's cache on its own file only, so a caller that inlines or calls a kernel of
@@ -19,7 +20,7 @@ import shutil
 
 import numba
 from numba.core import cgutils, types
-from numba.core.imputils import impl_ret_borrowed
+from numba.core.imputils import impl_ret_borrowed, impl_ret_untracked
 from numba.extending import intrinsic, overload
 from numba.np.arrayobj import make_array, populate_array
 
@@ -115,4 +116,40 @@ def _c_view(typingctx, flat, shape):
 def _c_view_overload(flat, shape):
     if isinstance(flat, types.Array) and flat.layout == 'C' and flat.ndim == 1:
         return lambda flat, shape: _c_view(flat, shape)
+    return None
+
+
+def borrow(array):
+    """Return ``array`` itself; compiled: the same view with no reference count.
+
+    Numba counts references to an array's memory on every view it makes (a slice, an
+    argument of an inlined kernel) and prunes the counting only in straight-line code: in
+    the closed loop's branches it was 39 % of the compiled time (perf, 2026-12-22), an atomic
+    add and subtract per view. A borrowed array carries no owner (its meminfo is NULL, as
+    for memory numba did not allocate), so the counts compile away. Only for arrays that
+    outlive every use of the borrowed view: a kernel's arguments (the caller holds them for
+    the call); never a view that is returned or stored.
+    """
+    return array
+
+
+@intrinsic
+def _borrow(typingctx, array):
+    """Build :func:`borrow`'s view: the same data, shape and strides, meminfo and parent NULL."""
+    if not isinstance(array, types.Array):
+        return None
+
+    def codegen(context, builder, sig, args):
+        src = make_array(sig.args[0])(context, builder, args[0])
+        dst = make_array(sig.return_type)(context, builder)
+        populate_array(dst, data=src.data, shape=src.shape, strides=src.strides,
+                       itemsize=src.itemsize, meminfo=None, parent=None)
+        return impl_ret_untracked(context, builder, sig.return_type, dst._getvalue())
+    return array(array), codegen
+
+
+@overload(borrow, jit_options={'cache': True})
+def _borrow_overload(array):
+    if isinstance(array, types.Array):
+        return lambda array: _borrow(array)
     return None

@@ -18,7 +18,7 @@ import numpy as np
 
 from . import motor as _motor
 from .frames import apply_t, cross, quat_from_b3_yaw, quat_multiply, rotmat, unit
-from .jit import njit, njit_inline
+from .jit import borrow, njit, njit_inline
 from .params import GRAVITY, INERTIA, IPA_X, MASS, SPEED_MAX, rotor_block
 from .rotor import hub_air_speed_sq, max_thrust, speed_for_thrust
 
@@ -47,6 +47,15 @@ D_THRUSTS = 0      # 4 values: commanded thrusts [N]
 D_TORQUE = 4       # 3 values: commanded moment [N m; body FLU]
 D_COLLECTIVE = 7   # collective thrust along body z [N]
 DIAG_SIZE = 8
+
+# the law's working floats ``work`` (the caller keeps them: no allocation per call)
+W_ACC = 0          # 3: commanded acceleration [m/s^2; world ENU]
+W_E = 3            # 3: rate errors times the rate gains [rad/s^2; body FLU]
+W_UXY = 6          # 4: hub air speeds squared [m^2/s^2]
+W_F_HI = 10        # 4: thrust limits [N]
+W_WRENCH = 14      # 4: allocation scratch
+W_F0 = 18          # 4: allocation scratch
+WORK_SIZE = 22
 
 
 def pack_config(config, mix_inv):
@@ -77,13 +86,13 @@ def _mix(cfg, wrench, out):
 
 
 @njit_inline
-def allocate(cfg, collective, tau_x, tau_y, tau_z, f_lo, f_hi, out):
+def allocate(cfg, collective, tau_x, tau_y, tau_z, f_lo, f_hi, out, wrench, f0):
     """Fill ``out`` (4,) with rotor thrusts [N] for a collective [N] and moment [N m; body FLU].
 
     Solves the wrench matrix; if a thrust leaves ``[f_lo, f_hi[i]]`` the yaw moment is scaled
-    down first (as far as it takes, to zero), then the thrusts are clipped.
+    down first (as far as it takes, to zero), then the thrusts are clipped. ``wrench``,
+    ``f0``: scratch (4,) each.
     """
-    wrench = np.empty(4)
     wrench[0], wrench[1], wrench[2], wrench[3] = collective, tau_x, tau_y, tau_z
     _mix(cfg, wrench, out)
     inside = True
@@ -92,7 +101,6 @@ def allocate(cfg, collective, tau_x, tau_y, tau_z, f_lo, f_hi, out):
             inside = False
     if inside:
         return
-    f0 = np.empty(4)
     wrench[3] = 0.0
     _mix(cfg, wrench, f0)
     scale = 1.0
@@ -108,7 +116,7 @@ def allocate(cfg, collective, tau_x, tau_y, tau_z, f_lo, f_hi, out):
 
 @njit
 def update(vp, cfg, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, setpoint_w,
-           velocity_w, accel_w, cmd, diag):
+           velocity_w, accel_w, cmd, diag, work):
     """Run the cascade once: fill ``cmd`` (4,) with signed rotor-speed commands [rad/s].
 
     Position PID -> thrust vector -> quaternion error -> body rates -> moments -> thrusts
@@ -134,7 +142,15 @@ def update(vp, cfg, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, setpoint_
         Desired position [m], velocity [m/s] and acceleration [m/s^2] feed-forward (world ENU).
     cmd, diag : float64 arrays (4,), (DIAG_SIZE,)
         Outputs.
+    work : float64 array (WORK_SIZE,)
+        Scratch (``W_*``), kept by the caller.
     """
+    # the arrays without reference counts (:func:`.jit.borrow`): the caller holds them
+    vp, cfg, state, motor = borrow(vp), borrow(cfg), borrow(state), borrow(motor)
+    pos_w, vel_w, quat_wxyz, omega_b = borrow(pos_w), borrow(vel_w), borrow(quat_wxyz), \
+        borrow(omega_b)
+    setpoint_w, velocity_w, accel_w = borrow(setpoint_w), borrow(velocity_w), borrow(accel_w)
+    cmd, diag, work = borrow(cmd), borrow(diag), borrow(work)
     t_last = state[T_LAST]
     dt = 0.0 if math.isnan(t_last) else max(0.0, t - t_last)
     state[T_LAST] = t
@@ -145,7 +161,7 @@ def update(vp, cfg, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, setpoint_
     gravity = vp[GRAVITY]
 
     # position PID -> thrust vector
-    acc = np.empty(3)
+    acc = work[W_ACC:W_ACC + 3]
     for j in range(3):
         err = pos_w[j] - setpoint_w[j]
         lim = cfg[I_LIMIT + j]
@@ -173,7 +189,7 @@ def update(vp, cfg, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, setpoint_
 
     # rates -> moments: I K_rate (omega_des - omega) + omega x (I omega + h_rotors)
     inertia = vp[INERTIA:INERTIA + 9]
-    e = np.empty(3)
+    e = work[W_E:W_E + 3]
     for j in range(3):
         lim = cfg[RATE_MAX + j]
         rate_des = min(max(2.0 * cfg[K_ATT + j] * (sign * q_err[1 + j]), -lim), lim)
@@ -200,14 +216,15 @@ def update(vp, cfg, state, motor, t, pos_w, vel_w, quat_wxyz, omega_b, setpoint_
 
     # allocation -> thrusts -> rotor speeds
     vx_b, vy_b, _ = apply_t(rot, vel_w[0], vel_w[1], vel_w[2])
-    uxy = np.empty(4)
+    uxy = work[W_UXY:W_UXY + 4]
     hub_air_speed_sq(vp, r, vx_b, vy_b, uxy)
     vmax = vp[SPEED_MAX]
-    f_hi = np.empty(4)
+    f_hi = work[W_F_HI:W_F_HI + 4]
     for i in range(4):
         f_hi[i] = max_thrust(vp, i, vmax, r, uxy[i])
     thrusts = diag[D_THRUSTS:D_THRUSTS + 4]
-    allocate(cfg, collective, torque[0], torque[1], torque[2], cfg[MIN_THRUST], f_hi, thrusts)
+    allocate(cfg, collective, torque[0], torque[1], torque[2], cfg[MIN_THRUST], f_hi, thrusts,
+             work[W_WRENCH:W_WRENCH + 4], work[W_F0:W_F0 + 4])
     for i in range(4):
         w = speed_for_thrust(vp, thrusts[i], i, r, uxy[i])
         cmd[i] = max(-vmax, min(vmax, w))
