@@ -197,6 +197,24 @@ def test_wilson_interval_against_its_closed_form():
                         / (1 + z2 / 1000))
 
 
+def test_the_sensitivity_ranking_is_the_same_for_the_same_table():
+    import pandas as pd
+    from quad_emergency.campaign.report import DELTA_OUTPUTS, analysed_parameters, \
+        delta_rankings
+    rng = np.random.default_rng(3)
+    names = analysed_parameters()
+    frame = pd.DataFrame(rng.uniform(size=(60, len(names))), columns=names)
+    for k, output in enumerate(DELTA_OUTPUTS):
+        frame[output] = frame[names[k]] + 0.1 * rng.standard_normal(60)
+    first = delta_rankings(frame)
+    np.random.seed(12345)                 # whatever the global generator holds meanwhile
+    np.random.uniform(size=7)
+    assert delta_rankings(frame) == first
+    ranked, floor = first[DELTA_OUTPUTS[0]]
+    assert ranked[0][0] == names[0] and ranked[0][1] > floor + 0.2     # the driver leads
+    assert abs(ranked[-1][1] - floor) < 0.15     # a parameter without effect: at the floor
+
+
 @pytest.mark.slow
 def test_reproduction_line_flies_the_campaign_run_again(tmp_path, capsys):
     """The report's command (mission --plant --seed --planning-latency) repeats the run."""

@@ -42,6 +42,8 @@ DISTRIBUTIONS = (
     ('battery_left', 'battery left at the end [J]'),
 )
 #: The continuous results ranked by the delta measure.
+#: The independent-noise column of :func:`delta_rankings` (its delta is the estimator's floor).
+NOISE_COLUMN = '(independent noise)'
 DELTA_OUTPUTS = ('altitude_loss_before_planning', 'peak_tilt', 'touchdown_speed', 'min_clearance',
                  'energy_used', 'detection_latency')
 #: Quantile bins of the binned success rates.
@@ -138,29 +140,36 @@ def filtering_ranking(frame):
 
 
 def delta_rankings(frame, seed=0):
-    """Return ``{output: [(parameter, delta, confidence half-width), ...]}``, ranked.
+    """Return ``{output: (ranking, floor)}``: ``[(parameter, delta, half-width), ...]`` ranked.
 
     SALib's delta moment-independent measure on the campaign's runs (the given-data
     estimator: no design of its own); outputs with fewer than 20 finite values are skipped.
+    The bootstrap is seeded with ``seed + 1``: SALib seeds numpy only for a truthy seed, so
+    ``seed=0`` left the ranking to the global generator, and two reports of the same table
+    named different leading parameters (2026-12-22). ``floor`` is the delta of a column of
+    independent uniform noise analysed with them: what a parameter without any effect scores
+    with this many runs (about 0.3 at 1000 runs); only values well above it rank anything.
     """
     from SALib.analyze import delta
     names = [n for n in analysed_parameters() if np.ptp(frame[n].to_numpy(dtype=float)) > 0.0]
-    x_all = frame[names].to_numpy(dtype=float)
-    problem = {'num_vars': len(names), 'names': names,
+    noise = np.random.default_rng(seed).uniform(size=len(frame))
+    x_all = np.column_stack([frame[names].to_numpy(dtype=float), noise])
+    problem = {'num_vars': len(names) + 1, 'names': names + [NOISE_COLUMN],
                'bounds': [[float(x_all[:, k].min()), float(x_all[:, k].max())]
-                          for k in range(len(names))]}
+                          for k in range(len(names) + 1)]}
     out = {}
     for output in DELTA_OUTPUTS:
         y = frame[output].to_numpy(dtype=float)
         finite = np.isfinite(y)
         if finite.sum() < 20 or np.ptp(y[finite]) == 0.0:
             continue
-        res = delta.analyze(problem, x_all[finite], y[finite], num_resamples=10, seed=seed,
-                            method='delta')
+        res = delta.analyze(problem, x_all[finite], y[finite], num_resamples=10,
+                            seed=int(seed) + 1, method='delta')
         # SALib >= 1.5 reports the bias-corrected ("balanced") estimator under its own key
         key = 'delta' if 'delta' in res else 'delta_balanced'
-        ranked = sorted(zip(names, res[key], res[f'{key}_conf']), key=lambda r: -r[1])
-        out[output] = [(n, float(d), float(c)) for n, d, c in ranked]
+        ranked = sorted(zip(names, res[key][:-1], res[f'{key}_conf'][:-1]),
+                        key=lambda r: -r[1])
+        out[output] = ([(n, float(d), float(c)) for n, d, c in ranked], float(res[key][-1]))
     return out
 
 
@@ -282,13 +291,16 @@ def _sensitivity(frame, figures):
     deltas = delta_rankings(frame) if len(frame) >= 20 else {}
     if deltas:
         lines += ['Delta moment-independent measure (SALib, Borgonovo 2007) of each result, '
-                  'the three largest parameters:', '', '| result | 1st | 2nd | 3rd |',
-                  '|---|---|---|---|']
-        for output, ranked in deltas.items():
+                  'the three largest parameters, and the floor: the delta of a column of '
+                  'independent noise analysed with them (a parameter without effect scores '
+                  'about that; only values well above it, beyond their +- half-widths, say '
+                  'what drives a result):', '', '| result | 1st | 2nd | 3rd | floor |',
+                  '|---|---|---|---|---|']
+        for output, (ranked, floor) in deltas.items():
             cells = [f'{n} {d:.2f} +- {c:.2f}' for n, d, c in ranked[:3]]
-            lines.append(f'| {output} | ' + ' | '.join(cells) + ' |')
+            lines.append(f'| {output} | ' + ' | '.join(cells) + f' | {floor:.2f} |')
         first = next(iter(deltas))
-        plot_sensitivity([(n, d) for n, d, _ in deltas[first]],
+        plot_sensitivity([(n, d) for n, d, _ in deltas[first][0]],
                          os.path.join(figures, f'delta_{first}.png'),
                          f'delta measure of {first}')
         lines += ['', f'![delta](figures/delta_{first}.png)', '']
