@@ -67,8 +67,10 @@ LOG_THROTTLE = 1.0         # s of wall time between two log lines about the same
 #: Errors of a node's construction that are configuration errors (exit code 2).
 CONFIG_ERRORS = (ConfigError, ParameterException)
 #: [s] wall: a node whose clean-up (node, rclpy, DDS participant) takes longer prints every
-#: thread's stack and exits with code 1 instead of hanging until the launcher's SIGKILL.
-SHUTDOWN_WATCHDOG = 4.0
+#: thread's stack and exits with code 1 instead of hanging until the launcher's SIGKILL. Below
+#: the launcher's SIGINT stage (``ProcessGroup.stop``, 10 s). It was 4 s until one
+#: emergency_guidance took longer in rclpy's ``destroy_node`` on a slow host (2026-12-22).
+SHUTDOWN_WATCHDOG = 8.0
 #: The /diagnostics codes and messages of the three levels.
 _HEALTH = {signals.OK: ('ok', 'ok'),
            signals.WARN: ('rejected_input', 'rejected or superseded input'),

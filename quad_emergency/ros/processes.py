@@ -206,8 +206,11 @@ class ProcessGroup:
 
     # -- stopping ------------------------------------------------------------------------------
 
-    def stop(self, timeout=5.0):
+    def stop(self, timeout=10.0):
         """Stop every child: SIGINT, then SIGTERM, then SIGKILL, ``timeout`` [s] per stage.
+
+        The SIGINT stage outlasts a node's own shutdown watchdog (``node.SHUTDOWN_WATCHDOG``,
+        8 s), so a slow clean-up ends with the node's report, not a SIGTERM.
 
         Each signal goes to the child's whole process group; after the leader exits, the
         group gets a SIGKILL for anything it left behind. Returns ``{name: exit code}``;
