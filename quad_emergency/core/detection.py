@@ -684,6 +684,7 @@ class TemplateBank:
             t_floor_step=self.floor_step)
 
 
+@kept(maxsize=8)
 def _design(config, motor_time_constant, n_hypotheses):
     """Return (ShapeBank, Thresholds, TemplateBank) of a configuration and motor lag [s].
 
@@ -691,11 +692,6 @@ def _design(config, motor_time_constant, n_hypotheses):
     built are shared by the detectors of one process (a campaign builds one per run, about
     30 ms each); a configuration that cannot be hashed is built anew.
     """
-    return _build_design(config, float(motor_time_constant), int(n_hypotheses))
-
-
-@kept(maxsize=8)
-def _build_design(config, motor_time_constant, n_hypotheses):
     bank = ShapeBank(config, motor_time_constant)
     thresholds = derive_thresholds(config, bank.n_rows, n_hypotheses, bank.params_per_mode)
     return bank, thresholds, TemplateBank(config, motor_time_constant, bank.size)
@@ -1043,7 +1039,7 @@ class RotorFailureDetector:
         self._prior_odds = np.array([[0.0 if j == i else (config.pair_prior if not self._rivals[
             i, j] else 1.0) for j in range(len(sets))] for i in range(len(sets))])
         self.bank, self.thresholds, self.templates = _design(
-            config, vehicle.motor_time_constant, len(self.hypotheses))
+            config, float(vehicle.motor_time_constant), len(self.hypotheses))
         self.buffer_size = self.bank.size
         self._level_rows = np.array([m == LEVEL for m in self.bank.modes])
         self._fit_level = self.thresholds.fit[LEVEL] if LEVEL in self.thresholds.fit else 0.0
